@@ -55,6 +55,7 @@ from vergnet.config import scaled
 from vergnet.data.datamodule import GraspDataModule
 from vergnet.data.depth import inpaint_depth, read_depth, read_rgb
 from vergnet.grasp_maps import DecodeConfig, decode_grasp_maps, encode_grasp_maps
+from vergnet.heads import enhancement_modules, head_of
 from vergnet.losses import enhancement_loss, grasp_loss, regression_loss, total_loss
 from vergnet.metrics import GraspAccuracy
 from vergnet.models import MODELS, count_parameters, encode_regression
@@ -278,8 +279,9 @@ def complexity_section(sizes: list[int], width: float, device: torch.device) -> 
             x = torch.rand(1, channels, size, size, device=device)
             rgb = torch.rand(1, 3, size, size, device=device) if enhance else None
             params = count_parameters(model)
-            if name == "vergnet" and not enhance:  # the grasp path never touches the other head
-                params -= count_parameters(model.enhance_head)
+            if not enhance:  # the grasp path never touches the enhancement modules
+                for module_name in enhancement_modules(model):
+                    params -= count_parameters(getattr(model, module_name))
             macs = count_macs(model, x, rgb)
             rows[variant] = {"parameters": params, "macs": macs, "gmacs": macs / 1e9}
         out[str(size)] = rows
@@ -335,7 +337,7 @@ def train_step_fn(model: nn.Module, batch: dict, enhance: bool) -> Callable[[], 
     """One optimisation step as GraspModule takes it: forward, L_total, backward, Adam."""
     optimizer = torch.optim.Adam(model.parameters(), lr=1e-3)
     model.train()
-    grasp_kind = getattr(model, "output_kind", "maps") == "grasp"
+    grasp_kind = head_of(model).name == "regression"
 
     def step() -> float:
         out = model(batch["x"], rgb_dark=batch["rgb_dark"] if enhance else None)

@@ -1,6 +1,7 @@
 # `python src/train.py` with no arguments is the default job: VERGNet, RGB-D, synthetic
 # Cornell-format data at g = 1.5, sized for a CPU (conf/scale/cpu.yaml). Every group below can be
 # swapped on the command line (model=grconvnet modality=depth lowlight=g1.8 enhancement=off ...).
+# The data source is chosen by `data=` alone; `scale=` sets sizes only.
 defaults:
   - _self_
   - data: synthetic
@@ -8,6 +9,9 @@ defaults:
   - lowlight: g1.5
   - model: vergnet
   - enhancement: "on"
+  - loss: default
+  - optimizer: adam
+  - scheduler: cosine
   - metric: default
   - decode: default
   - trainer: default
@@ -15,7 +19,7 @@ defaults:
   - logger: default
   - paths: default
   - hydra: default
-  - scale: cpu                 # cpu: synthetic data, half-width nets, 112 px; full: the papers' sizes
+  - scale: cpu                 # cpu: half-width nets, 112 px, 10 epochs; full: the papers' sizes
   - experiment: null
   - hparams_search: null       # hparams_search=optuna: conf/hparams_search/optuna.yaml
   - debug: null
@@ -26,28 +30,26 @@ task_name: train
 tags:
   - "model:${model.name}"
   - "modality:${data.modality}"
-  - "lowlight:${data.lowlight.mode}"
-  - "gamma:${data.lowlight.gamma}"
+  - "lowlight:${lowlight.mode}"
+  - "gamma:${lowlight.gamma}"
   - "bfe:${enhancement.enabled}"
-run_name: "${model.name}-${data.modality}-g${data.lowlight.gamma}-bfe_${enhancement.enabled}"
+  - "seed:${seed}"
+run_name: "${model.name}-${data.modality}-g${lowlight.gamma}-bfe_${enhancement.enabled}-s${seed}"
 seed: 42
 width: 1.0                    # network width multiplier (channels 32 x width); scale=cpu sets 0.5
 train: true
 test: true                    # test the best checkpoint after fitting
 evaluate: true                # then write metrics.json, per_image.csv and panels (src/report.py reads them)
-eval_split: test              # the split evaluate scores (val: e.g. an untrained baseline, train=false)
+eval_split: test              # the split the post-fit evaluation scores (test | val | all)
 experiment_name: default      # set by experiment configs; the wandb group; recorded in metrics.json
 ckpt_path: null               # resume: ckpt_path=<run>/checkpoints/last.ckpt
 init_from: null               # fine-tune: start from these weights (not the optimiser state)
+init_strict: true             # false: allow a partial init_from load (reports what was loaded)
+overwrite: false              # true: a run may write into a non-empty run directory
 optimized_metric: val/grasp_acc
-
-optimizer:
-  lr: 1.0e-3                  # Adam (paper Sec. IV-B)
-  weight_decay: 0.0
-scheduler:
-  name: cosine                # cosine annealing over all training steps
-  eta_min: 0.0
-loss:
-  kind: smooth_l1             # Eq. 9-10; mse = GG-CNN's choice
-  lam: 1.0                    # lambda (Eq. 16)
-  mu: 0.9                     # mu (Eq. 16)
+# What the post-fit / eval.py evaluation writes (vergnet/evaluation.py: EvaluationWriter).
+evaluation:
+  num_panels: 4               # best.png / worst.png rows (0: none)
+  timing_warmup: 5            # batch-1 latency: warm-up calls, then
+  timing_repeats: 20          #   the median of this many (robust to background load)
+  batch_size: null            # null: data.eval_batch_size or data.batch_size

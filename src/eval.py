@@ -9,8 +9,10 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
-import vergnet  # noqa: F401  (registers the config resolvers before Hydra composes)
+from vergnet.configs import register
 from vergnet.evaluation import evaluate
+
+register()  # OmegaConf resolvers and config schemas, before Hydra composes
 
 
 @hydra.main(version_base="1.3", config_path="../conf", config_name="eval")

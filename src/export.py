@@ -7,8 +7,10 @@ to ``out=``) and a ``<file>.json`` sidecar with the preprocessing and decoding s
 import hydra
 from omegaconf import DictConfig
 
-import vergnet  # noqa: F401  (registers the config resolvers before Hydra composes)
+from vergnet.configs import register
 from vergnet.export import export
+
+register()  # OmegaConf resolvers and config schemas, before Hydra composes
 
 
 @hydra.main(version_base="1.3", config_path="../conf", config_name="export")

@@ -16,9 +16,12 @@ import hydra
 from hydra.utils import to_absolute_path
 from omegaconf import DictConfig
 
-from vergnet.data.lowlight import LowLightConfig, make_lowlight_copy  # also registers resolvers
+from vergnet.configs import register
+from vergnet.data.lowlight import LowLightConfig, make_lowlight_copy
 
 log = logging.getLogger(__name__)
+
+register()  # OmegaConf resolvers and config schemas, before Hydra composes
 
 
 @hydra.main(config_path="../conf", config_name="make_lowlight", version_base="1.3")

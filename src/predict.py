@@ -8,8 +8,10 @@ Thin Hydra entry point over ``vergnet.prediction.predict``; writes ``<id>.json``
 import hydra
 from omegaconf import DictConfig
 
-import vergnet  # noqa: F401  (registers the config resolvers before Hydra composes)
+from vergnet.configs import register
 from vergnet.prediction import predict
+
+register()  # OmegaConf resolvers and config schemas, before Hydra composes
 
 
 @hydra.main(version_base="1.3", config_path="../conf", config_name="predict")

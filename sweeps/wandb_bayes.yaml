@@ -21,13 +21,13 @@ parameters:
   loss.mu:
     min: 0.1
     max: 2.0
-  enhancement.alpha:
+  enhancement.exposure_weight:
     min: 1.0
     max: 20.0
-  enhancement.beta:
+  enhancement.color_weight:
     min: 1.0
     max: 10.0
-  enhancement.gamma:
+  enhancement.smoothness_weight:
     distribution: log_uniform_values
     min: 100.0
     max: 3200.0

@@ -10,7 +10,9 @@ from hydra.core.global_hydra import GlobalHydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, open_dict
 
-import vergnet  # noqa: F401  (registers resolvers)
+from vergnet.configs import register
+
+register()  # resolvers and config schemas, as the entry points do
 
 ROOT = Path(__file__).resolve().parents[1]
 CONF = ROOT / "conf"

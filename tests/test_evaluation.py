@@ -19,9 +19,7 @@ def checkpoint(tmp_path_factory):
 
     out = tmp_path_factory.mktemp("train")
     data = tmp_path_factory.mktemp("data")
-    cfg = compose_config(
-        "train", [*TINY, "data.lowlight.noise_std=0.05", "evaluate=false"], out, data
-    )
+    cfg = compose_config("train", [*TINY, "lowlight.noise_std=0.05", "evaluate=false"], out, data)
     train(cfg)
     summary = json.loads((out / "train_summary.json").read_text())
     return summary["best_checkpoint"], data
@@ -66,17 +64,15 @@ def test_metrics_json_per_image_and_panels(tmp_path, checkpoint):
 
 def test_data_overrides_change_only_what_was_given(tmp_path, checkpoint):
     ckpt, data_dir = checkpoint
-    cfg = eval_cfg(
-        tmp_path, data_dir, ckpt, "data.lowlight.gamma=1.8", "data.eval_crop=image_center"
-    )
+    cfg = eval_cfg(tmp_path, data_dir, ckpt, "lowlight.gamma=1.8", "data.eval_crop=image_center")
     import torch
 
     stored = torch.load(ckpt, weights_only=True)["datamodule_hyper_parameters"]
-    merged = data_config(cfg, stored, ["data.lowlight.gamma=1.8", "data.eval_crop=image_center"])
+    merged = data_config(cfg, stored, ["lowlight.gamma=1.8", "data.eval_crop=image_center"])
     assert merged["lowlight"]["gamma"] == 1.8 and merged["eval_crop"] == "image_center"
     assert merged["lowlight"]["noise_std"] == 0.05  # the checkpoint's, not eval.yaml's 0.03
     assert merged["input_size"] == 64  # the checkpoint's, not eval.yaml's
-    result = evaluate(cfg, overrides=["data.lowlight.gamma=1.8", "data.eval_crop=image_center"])
+    result = evaluate(cfg, overrides=["lowlight.gamma=1.8", "data.eval_crop=image_center"])
     assert result["lowlight"]["gamma"] == 1.8 and result["crop_mode"] == "image_center"
 
 
@@ -89,7 +85,7 @@ def test_decode_override(tmp_path, checkpoint):
 
 def test_missing_checkpoint_is_a_clear_error(tmp_path, checkpoint):
     _, data_dir = checkpoint
-    with pytest.raises(FileNotFoundError, match="ckpt_path"):
+    with pytest.raises(ValueError, match="no such checkpoint file"):
         evaluate(eval_cfg(tmp_path, data_dir, tmp_path / "nope.ckpt"), overrides=[])
 
 
@@ -101,7 +97,7 @@ def test_eval_multirun_over_gammas(tmp_path, checkpoint):
         str(ROOT / "src" / "eval.py"),
         "-m",
         f"ckpt_path={ckpt}",
-        "data.lowlight.gamma=1.2,1.8",
+        "lowlight.gamma=1.2,1.8",
         "timing_repeats=2",
         "num_panels=1",
         f"paths.data_dir={data_dir}",

@@ -67,7 +67,7 @@ def test_ablation_jobs_are_table_three(job, modality, bfe):
     assert cfg.model.name == "vergnet"
     assert cfg.data.modality == modality and cfg.enhancement.enabled is bfe
     assert cfg.model.net.in_channels == (1 if modality == "depth" else 4)
-    assert cfg.data.lowlight.gamma == 1.5
+    assert cfg.lowlight.gamma == 1.5
 
 
 def test_finetune_needs_a_checkpoint_and_lowers_lr():
@@ -85,9 +85,9 @@ def test_optuna_and_slurm_configs_compose():
         "optimizer.lr",
         "loss.lam",
         "loss.mu",
-        "enhancement.alpha",
-        "enhancement.beta",
-        "enhancement.gamma",
+        "enhancement.exposure_weight",
+        "enhancement.color_weight",
+        "enhancement.smoothness_weight",
         "width",
     }
     slurm = compose_train("hydra/launcher=slurm", "trainer=ddp")
@@ -152,7 +152,7 @@ def test_wandb_offline_run_directory(tiny_train_cfg, monkeypatch):
     assert any(k.startswith("val/grid_table") for k in record["history"])  # the threshold grid
     assert {"enhancement", "data", "model", "optimizer"} <= record["config"]  # hyper-parameters
     run = record["run"]
-    assert run.run_group == "default" and run.display_name == "vergnet-rgbd-g1.5-bfe_True"
+    assert run.run_group == "default" and run.display_name == "vergnet-rgbd-g1.5-bfe_True-s42"
     assert {"model:vergnet", "modality:rgbd", "gamma:1.5", "bfe:True"} <= set(run.tags)
     assert list(Path(cfg.paths.output_dir).glob("panels/epoch_*.png"))  # and as PNGs
 

@@ -11,7 +11,7 @@ import torch
 from torch import nn
 
 from conftest import TINY, compose_config
-from vergnet.evaluation import load_checkpoint
+from vergnet.checkpoint import load_checkpoint
 from vergnet.export import GraspPath, export, export_checkpoint, export_onnx, export_torchscript
 from vergnet.grasp_maps import MAP_KEYS
 from vergnet.models import AlexNetGrasp, GRConvNet, count_parameters
@@ -35,8 +35,7 @@ def ckpt(tmp_path_factory, data_dir) -> Path:
 
 @pytest.fixture(scope="module")
 def eager(ckpt):
-    module, _ = load_checkpoint(ckpt)
-    return module.net.eval()
+    return load_checkpoint(ckpt).net.eval()
 
 
 def inputs(batch: int, channels: int = 4, size: int = 64, seed: int = 1) -> torch.Tensor:
@@ -63,10 +62,10 @@ def test_grasp_path_drops_the_enhancement_head(eager):
 
 def test_enhancement_branch_without_known_submodule_is_an_error():
     class Odd(nn.Module):
-        has_enhancement = True
-        output_kind = "maps"
+        head = "maps"
+        enhancement_modules = ("enhance_head",)
 
-    with pytest.raises(ValueError, match="enhancement_modules"):
+    with pytest.raises(ValueError, match="enhance_head"):
         GraspPath(Odd())
 
 

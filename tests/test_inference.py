@@ -16,11 +16,11 @@ import torch
 from torch import nn
 
 from conftest import ROOT, TINY, compose_config
+from vergnet.checkpoint import load_checkpoint
 from vergnet.data.cornell import discover_cornell, load_cornell
 from vergnet.data.datamodule import GraspDataModule
 from vergnet.data.depth import inpaint_depth
 from vergnet.data.preprocess import crop_matrix, prepare_frame
-from vergnet.evaluation import load_checkpoint
 from vergnet.grasp import transform_grasps
 from vergnet.inference import Detections, GraspDetector
 from vergnet.prediction import predict
@@ -36,7 +36,7 @@ def tiny(tmp_path_factory, data_dir):
     cfg = compose_config("train", [*TINY, "trainer.max_epochs=1", "test=false"], out, data_dir)
     train(cfg)
     ckpt = Path(json.loads((out / "train_summary.json").read_text())["last_checkpoint"])
-    _, data = load_checkpoint(ckpt)
+    data = load_checkpoint(ckpt).data
     records = discover_cornell(next(Path(data["root"]).glob("cornell-*")))
     samples = [load_cornell(r) for r in records[:3]]
     return SimpleNamespace(ckpt=ckpt, data=data, records=records, samples=samples)
@@ -54,8 +54,7 @@ def as_uint8(rgb: np.ndarray) -> np.ndarray:
 class PeakNet(nn.Module):
     """Stub network: one Gaussian bump of Q at input pixel (u, v), constant angle and opening."""
 
-    has_enhancement = False
-    output_kind = "maps"
+    head = "maps"
 
     def __init__(self, u: float, v: float, angle: float, opening: float):
         super().__init__()
@@ -79,8 +78,7 @@ class PeakNet(nn.Module):
 class DepthPeakNet(nn.Module):
     """Stub network whose Q is red minus the normalised depth: input-dependent peaks."""
 
-    has_enhancement = False
-    output_kind = "maps"
+    head = "maps"
 
     def __init__(self):
         super().__init__()

@@ -11,6 +11,7 @@ import pytest
 import torch
 from omegaconf import OmegaConf
 
+from vergnet.heads import has_enhancement, head_of
 from vergnet.models import (
     GGCNN2,
     MODEL_NAMES,
@@ -49,8 +50,8 @@ def test_map_models_output_maps_at_input_resolution(cls, channels):
     for value in out.values():
         assert value.shape == (2, 1, 64, 64)
         assert torch.isfinite(value).all()
-    assert cls.output_kind == "maps"
-    assert cls.has_enhancement == (cls is VERGNet)
+    assert head_of(net).name == "maps"
+    assert has_enhancement(net) == (cls is VERGNet)
 
 
 @pytest.mark.parametrize("cls", MAP_MODELS, ids=lambda c: c.__name__)
@@ -76,7 +77,7 @@ def test_ggcnn2_any_size_gives_input_resolution():
 @pytest.mark.parametrize("channels", [1, 3, 4])
 def test_alexnet_regresses_one_grasp(channels):
     net = AlexNetGrasp(in_channels=channels, width=0.05).eval()
-    assert net.output_kind == "grasp" and not net.has_enhancement
+    assert head_of(net).name == "regression" and not has_enhancement(net)
     with torch.no_grad():
         out = net(torch.rand(2, channels, 64, 64))
         other = net(torch.rand(1, channels, 96, 128), rgb_dark=torch.rand(1, 3, 96, 128))

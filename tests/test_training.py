@@ -29,12 +29,14 @@ def test_default_job_config():
     assert cfg.model.name == "vergnet"
     assert cfg.data.modality == "rgbd" and cfg.data.format == "cornell"
     assert cfg.data.synthetic is not None  # the embedded synthetic dataset
-    assert cfg.data.lowlight.mode == "gamma" and cfg.data.lowlight.gamma == 1.5
+    assert cfg.lowlight.mode == "gamma" and cfg.lowlight.gamma == 1.5
     assert cfg.enhancement.enabled is True
     assert cfg.model.net.in_channels == 4
-    assert cfg.optimizer.lr == pytest.approx(1e-3) and cfg.scheduler.name == "cosine"
+    assert cfg.optimizer._target_ == "torch.optim.Adam" and cfg.optimizer.lr == pytest.approx(1e-3)
+    assert cfg.scheduler._target_.endswith("CosineAnnealingLR") and cfg.scheduler.T_max is None
     assert (cfg.loss.lam, cfg.loss.mu) == (1.0, 0.9)
-    assert (cfg.enhancement.alpha, cfg.enhancement.beta, cfg.enhancement.gamma) == (10, 5, 1600)
+    e = cfg.enhancement
+    assert (e.exposure_weight, e.color_weight, e.smoothness_weight) == (10, 5, 1600)
 
 
 @pytest.mark.parametrize(
@@ -48,10 +50,10 @@ def test_modality_group_sets_input_channels(overrides, channels):
 
 
 def test_lowlight_presets_and_plain_keys():
-    assert compose_default("lowlight=g1.8").data.lowlight.gamma == 1.8
-    assert compose_default("lowlight=none").data.lowlight.mode == "none"
-    assert compose_default("lowlight=physical").data.lowlight.mode == "physical"
-    assert compose_default("data.lowlight.gamma=1.33").data.lowlight.gamma == 1.33
+    assert compose_default("lowlight=g1.8").lowlight.gamma == 1.8
+    assert compose_default("lowlight=none").lowlight.mode == "none"
+    assert compose_default("lowlight=physical").lowlight.mode == "physical"
+    assert compose_default("lowlight.gamma=1.33").lowlight.gamma == 1.33
 
 
 def test_enhancement_switch():
@@ -107,7 +109,7 @@ def test_overfit_one_batch_reduces_grasp_loss(tiny_train_cfg):
         "model=grconvnet",
         "data.augment.rotate90=false",
         "data.augment.zoom=[1.0,1.0]",
-        "scheduler.name=none",
+        "scheduler=none",
     )
     datamodule = instantiate(cfg.data, _convert_="all")
     datamodule.setup()
@@ -188,8 +190,8 @@ def test_resume_from_last_checkpoint(tiny_train_cfg, tmp_path):
 def test_config_errors_name_the_key(tiny_train_cfg):
     cases = {
         "data.modality=thermal": "data.modality",
-        "data.lowlight.gamma=0": "lowlight.gamma",
-        "data.lowlight.noise_std=-0.1": "lowlight.noise_std",
+        "lowlight.gamma=0": "lowlight.gamma",
+        "lowlight.noise_std=-0.1": "lowlight.noise_std",
         "data.eval_crop=random": "data.eval_crop",
         "data.split.train_fraction=1.5": "train_fraction",
     }

@@ -6,7 +6,7 @@ synthetic: null
 modality: rgbd            # set by the modality group: depth | rgb | rgbd (depth first, then R, G, B)
 input_size: 224           # network input, px
 crop_size: 224            # crop window in frame px (Cornell: native pixels, as GR-ConvNet)
-# lowlight: set by the lowlight group (conf/lowlight/*.yaml); data.lowlight.gamma=... also works
+lowlight: ${lowlight}      # the top-level lowlight node (lowlight=g1.8, lowlight.gamma=1.33)
 split:
   mode: image             # image | object (object ids from object_ids.csv / data.id_map, else blocks)
   seed: 42

@@ -1,11 +1,6 @@
-# @package data.lowlight
-# Well-lit images, unchanged.
+# @package lowlight
+# Well-lit images, unchanged (e.g. an offline low-light copy, already dark, read as it is).
+defaults:
+  - /schema/lowlight@_here_
+  - _self_
 mode: none
-gamma: 1.0
-noise_mean: 0.0
-noise_std: 0.0
-light_level: 1.0
-full_well: 1000.0
-read_noise: 2.0
-bits: 8
-seed: 0

@@ -18,6 +18,7 @@ from lightning.pytorch.loggers import WandbLogger
 from lightning.pytorch.utilities import rank_zero_only
 
 from vergnet.data.dataset import collate_grasp_batch
+from vergnet.heads import has_enhancement
 from vergnet.viz import image_grid, output_panel, save_png
 
 
@@ -44,7 +45,7 @@ class GraspPanelLogger(L.Callback):
         datamodule = trainer.datamodule
         dataset = datamodule.dataset("val")
         n = min(self.num_samples, len(dataset))
-        if n == 0 or getattr(module, "output_kind", "maps") != "maps":
+        if n == 0 or not module.head.has_maps:
             return
         batch = collate_grasp_batch([dataset[i] for i in range(n)])  # fixed: the first n
         image = self.render(module, batch)
@@ -61,9 +62,7 @@ class GraspPanelLogger(L.Callback):
         module.eval()
         x = batch["x"].to(module.device)
         rgb_dark = batch["rgb_dark"].to(module.device)
-        outputs = module(
-            x, rgb_dark=rgb_dark if getattr(module.net, "has_enhancement", False) else None
-        )
+        outputs = module(x, rgb_dark=rgb_dark if has_enhancement(module.net) else None)
         preds, _ = module.decode(outputs, tuple(x.shape[-2:]))
         module.train(was_training)
         scale = module.decode_cfg.opening_scale

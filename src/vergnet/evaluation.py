@@ -30,33 +30,16 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 from tqdm.auto import tqdm
 
+from vergnet.checkpoint import read_checkpoint, resolve_device
 from vergnet.data.datamodule import GraspDataModule
 from vergnet.data.dataset import collate_grasp_batch
 from vergnet.grasp_maps import DecodeConfig
+from vergnet.heads import decode_with, has_enhancement
 from vergnet.metrics import GraspAccuracy, GraspAccuracyGrid, per_image_match
 from vergnet.module import GraspModule
 from vergnet.viz import image_grid, output_panel, save_png
 
 log = logging.getLogger(__name__)
-
-
-def resolve_device(name: str = "auto") -> torch.device:
-    """``auto`` -> CUDA when present, else CPU; any other string is passed to torch.device."""
-    if name == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    return torch.device(name)
-
-
-def load_checkpoint(path: str | Path, device: torch.device | str = "cpu"):
-    """(GraspModule in eval mode, the checkpoint's DataModule hyper-parameters or None)."""
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"ckpt_path={path}: no such checkpoint file")
-    raw = torch.load(path, map_location="cpu", weights_only=False)  # read the file once
-    module = GraspModule(**raw["hyper_parameters"])
-    module.load_state_dict(raw["state_dict"])
-    module.eval().to(device)
-    return module, raw.get("datamodule_hyper_parameters")
 
 
 def _merge_overrides(
@@ -92,14 +75,17 @@ def data_config(cfg: DictConfig, ckpt_data: dict | None, overrides: list[str]) -
     composed.pop("_target_", None)
     if not cfg.get("data_from_checkpoint", True) or not ckpt_data:
         return composed
+    # lowlight.* is the one address of the low-light node; the data config reads it.
+    overrides = [
+        f"data.{o.lstrip('+~')}" if o.lstrip("+~").startswith("lowlight.") else o for o in overrides
+    ]
     return _merge_overrides("data", composed, ckpt_data, overrides, groups=("lowlight", "modality"))
 
 
-def decode_config(cfg: DictConfig, module: GraspModule, overrides: list[str]) -> DecodeConfig:
+def decode_config(cfg: DictConfig, stored: dict, overrides: list[str]) -> DecodeConfig:
     """The checkpoint's decoding settings with only the command line's decode overrides applied."""
     composed = OmegaConf.to_container(cfg.decode, resolve=True)
-    stored = {**composed, **module.hparams.decode}
-    return DecodeConfig(**_merge_overrides("decode", composed, stored, overrides))
+    return DecodeConfig(**_merge_overrides("decode", composed, {**composed, **stored}, overrides))
 
 
 def _timed_inference(module: GraspModule, x: torch.Tensor, warmup: int, repeats: int) -> float:
@@ -158,7 +144,7 @@ def evaluate_module(
     """Score ``module`` on one split of ``datamodule``; write metrics.json, per_image.csv, panels."""
     device = module.device
     top_k = int(metric.get("top_k", 1))
-    module.decode_cfg.top_k = max(module.decode_cfg.top_k, top_k)
+    decode_cfg = decode_with(module.decode_cfg, top_k)
     datamodule.prepare_data()
     datamodule.setup("test")
     loader = torch.utils.data.DataLoader(
@@ -173,14 +159,14 @@ def evaluate_module(
         tuple(metric["iou_thresholds"]), tuple(metric["angle_thresholds"]), top_k
     )
     # The enhancement head runs only for the pictures; grasps never depend on it.
-    with_enhanced = getattr(module.net, "has_enhancement", False) and num_panels > 0
+    with_enhanced = has_enhancement(module.net) and num_panels > 0
     rows, kept = [], []
     module.eval()
     with torch.inference_mode():
         for batch in tqdm(loader, desc=f"evaluating {split}"):
             x = batch["x"].to(device)
             outputs = module(x, rgb_dark=batch["rgb_dark"].to(device) if with_enhanced else None)
-            preds, scores = module.decode(outputs, tuple(x.shape[-2:]))
+            preds, scores = module.head.decode(outputs, tuple(x.shape[-2:]), decode_cfg)
             preds = [p.cpu() for p in preds]
             acc.update(preds, batch["grasps"])
             grid.update(preds, batch["grasps"])
@@ -200,7 +186,7 @@ def evaluate_module(
                         "num_targets": int(batch["grasps"][i].shape[0]),
                     }
                 )
-                if module.output_kind != "maps" or num_panels <= 0:
+                if not module.head.has_maps or num_panels <= 0:
                     continue
                 entry = {
                     "id": batch["id"][i],
@@ -233,7 +219,7 @@ def evaluate_module(
             "accuracy": grid.compute().tolist(),
             "flat": grid.compute_dict(),
         },
-        "decode": module.decode_cfg.to_dict(),
+        "decode": decode_cfg.to_dict(),
         "crop_mode": h.eval_crop,
         "modality": h.modality,
         "lowlight": datamodule.lowlight.to_dict(),
@@ -268,9 +254,12 @@ def evaluate(cfg: DictConfig, overrides: list[str] | None = None) -> dict:
         raise ValueError(
             "ckpt_path is missing: python src/eval.py ckpt_path=<run>/checkpoints/<best>.ckpt"
         )
-    module, ckpt_data = load_checkpoint(cfg.ckpt_path, resolve_device(cfg.get("device", "auto")))
+    raw = read_checkpoint(cfg.ckpt_path)
+    ckpt_data = raw.get("datamodule_hyper_parameters")
     # Decoding follows the checkpoint unless overridden; the metric thresholds come from this config.
-    module.decode_cfg = decode_config(cfg, module, overrides or [])
+    decode = decode_config(cfg, raw["hyper_parameters"].get("decode") or {}, overrides or [])
+    module = GraspModule.from_checkpoint(cfg.ckpt_path, decode=decode.to_dict())
+    module.eval().to(resolve_device(cfg.get("device", "auto")))
     datamodule = GraspDataModule(**data_config(cfg, ckpt_data, overrides or []))
     return evaluate_module(
         module,

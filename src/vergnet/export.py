@@ -29,14 +29,13 @@ from pathlib import Path
 import torch
 from torch import Tensor, nn
 
-from vergnet.grasp_maps import MAP_KEYS
+from vergnet.heads import enhancement_modules, head_of
 from vergnet.models import count_parameters
 
 log = logging.getLogger(__name__)
 
 FORMATS = ("onnx", "torchscript")
 SUFFIXES = {"onnx": ".onnx", "torchscript": ".torchscript.pt"}
-ENHANCEMENT_MODULES = ("enhance_head",)  # submodules only the enhancement branch uses
 INPUT_NAME = "x"
 CHANNELS = {"depth": ["depth"], "rgb": ["r", "g", "b"], "rgbd": ["depth", "r", "g", "b"]}
 
@@ -53,19 +52,16 @@ class GraspPath(nn.Module):
     def __init__(self, net: nn.Module):
         super().__init__()
         net = copy.deepcopy(getattr(net, "net", net)).eval()
-        if getattr(net, "has_enhancement", False):
-            names = getattr(net, "enhancement_modules", ENHANCEMENT_MODULES)
-            found = [n for n in names if isinstance(getattr(net, n, None), nn.Module)]
-            if not found:
+        for name in enhancement_modules(net):
+            if not isinstance(getattr(net, name, None), nn.Module):
                 raise ValueError(
-                    f"{type(net).__name__} has an enhancement branch but none of the submodules "
-                    f"{list(names)}: set its `enhancement_modules` to export the grasp path only"
+                    f"{type(net).__name__} declares the enhancement submodule {name!r}, "
+                    "which it does not have"
                 )
-            for name in found:
-                setattr(net, name, None)  # forward(x) without rgb_dark never touches it
+            setattr(net, name, None)  # forward(x) without rgb_dark never touches it
         self.net = net
-        self.output_kind = getattr(net, "output_kind", "maps")
-        self.output_names = MAP_KEYS if self.output_kind == "maps" else ("grasp",)
+        self.head = head_of(net)
+        self.output_names = self.head.output_names
         self.in_channels = getattr(net, "in_channels", None)
 
     def forward(self, x: Tensor) -> tuple[Tensor, ...]:
@@ -193,29 +189,6 @@ def _preprocessing(settings: dict, channels: list[str]) -> dict:
     }
 
 
-def _postprocessing(output_kind: str, settings: dict) -> dict:
-    decode = settings["decode"]
-    if output_kind == "grasp":
-        return {
-            "grasp": "(x / S, y / S, cos 2a, sin 2a, opening / s, jaw / s), s = opening_scale",
-            "angle": "a = atan2(sin 2a, cos 2a) / 2, radians in [-pi/2, pi/2)",
-            "opening_scale": decode["opening_scale"],
-            "to_frame": "corners of the rectangle mapped by the inverse of M",
-        }
-    return {
-        "quality": "raw Q (trained towards {0, 1}); Gaussian-smoothed by decode.quality_sigma",
-        "angle": "a = 0.5 * atan2(sin, cos) after smoothing cos / sin by decode.angle_sigma",
-        "opening": "opening_px = opening * opening_scale (smoothed by decode.opening_sigma)",
-        "opening_scale": decode["opening_scale"],
-        "peaks": "local maxima of smoothed Q over a (2 min_distance + 1)^2 window, Q > threshold, "
-        "greedy best-first with that window suppressed, top_k kept",
-        "jaw": "jaw = jaw_ratio * opening (jaw_rule ratio) or jaw_px (jaw_rule fixed)",
-        "to_frame": "rectangle corners mapped by the inverse of M (x = cx + (u - (S - 1) / 2) / k, "
-        "lengths / k, angle unchanged: the crop does not rotate)",
-        "grasp_convention": "(x column, y row, angle anticlockwise on screen, opening, jaw)",
-    }
-
-
 def export_checkpoint(
     ckpt_path: str | Path,
     format: str = "onnx",
@@ -251,18 +224,15 @@ def export_checkpoint(
     else:
         _, exporter = export_onnx(wrapper, example, path, opset=opset, dynamo=dynamo)
         exporter = f"{exporter} (torch {torch.__version__})"
-    map_shape = ["batch", 1, s, s]
-    outputs = [
-        {"name": n, "shape": map_shape if wrapper.output_kind == "maps" else ["batch", 6]}
-        for n in wrapper.output_names
-    ]
+    shapes = wrapper.head.output_shapes(s)
+    outputs = [{"name": n, "shape": shapes[n]} for n in wrapper.output_names]
     sidecar = {
         "format": format,
         "file": path.name,
         "exporter": exporter,
         "checkpoint": str(ckpt_path),
         "model": settings.get("model"),
-        "output_kind": wrapper.output_kind,
+        "head": wrapper.head.name,
         "grasp_path_only": True,
         "num_parameters": count_parameters(wrapper),
         "num_parameters_with_enhancement": count_parameters(detector.net),
@@ -271,7 +241,7 @@ def export_checkpoint(
         "preprocessing": _preprocessing(settings, channels),
         "opening_scale": settings["decode"]["opening_scale"],
         "decode": settings["decode"],
-        "postprocessing": _postprocessing(wrapper.output_kind, settings),
+        "postprocessing": wrapper.head.postprocessing(settings["decode"]),
     }
     if verify:
         sidecar["verification_max_abs_error"] = verify_export(path, format, wrapper, shape)

@@ -45,13 +45,13 @@ import numpy as np
 import torch
 from torch import Tensor, nn
 
+from vergnet.checkpoint import load_checkpoint, resolve_device
 from vergnet.config import MODALITY_CHANNELS
 from vergnet.data.depth import inpaint_depth, invalid_depth
 from vergnet.data.preprocess import choose_center, crop_matrix, invert_affine, prepare_frame
-from vergnet.evaluation import load_checkpoint, resolve_device
 from vergnet.grasp import GRASP_FIELDS, grasps_to_corners, transform_grasps
 from vergnet.grasp_maps import DecodeConfig
-from vergnet.module import decode_predictions
+from vergnet.heads import has_enhancement, head_of
 
 log = logging.getLogger(__name__)
 
@@ -360,8 +360,8 @@ class GraspDetector:
         self.modality = modality
         self.input_size = int(input_size)
         self.crop_size = crop_size
-        self.output_kind = getattr(self.net, "output_kind", "maps")
-        self.has_enhancement = bool(getattr(self.net, "has_enhancement", False))
+        self.head = head_of(self.net)
+        self.has_enhancement = has_enhancement(self.net)
         base = getattr(module, "decode_cfg", None) or DecodeConfig()
         self.decode_cfg = _decode_config(base, decode)
         if opening_scale is not None and float(opening_scale) != self.decode_cfg.opening_scale:
@@ -391,7 +391,8 @@ class GraspDetector:
         DataModule hyper-parameters, the crop mode from its ``eval_crop`` when that is label-free
         (else ``image_center``), unless ``crop`` is given."""
         dev = resolve_device(str(device))
-        module, data = load_checkpoint(path, dev)
+        ckpt = load_checkpoint(path, dev)
+        data = ckpt.data
         if not data:
             raise ValueError(
                 f"{path}: the checkpoint holds no DataModule hyper-parameters (modality, input "
@@ -406,17 +407,17 @@ class GraspDetector:
                     "inference crops at the image centre instead"
                 )
         return cls(
-            module,
+            ckpt.net,
             modality=data["modality"],
             input_size=data["input_size"],
             crop_size=data.get("crop_size"),
             crop=crop,
-            decode=decode,
+            decode=_decode_config(ckpt.decode_config(), decode),
             device=None,
             opening_scale=data.get("opening_scale"),
             info={
                 "checkpoint": str(path),
-                "model": getattr(module, "hparams", {}).get("model_name"),
+                "model": ckpt.model_name,
                 "eval_crop": eval_crop,
             },
         )
@@ -432,7 +433,7 @@ class GraspDetector:
             "input_size": self.input_size,
             "crop_size": self.crop_size,
             "crop": crop,
-            "output_kind": self.output_kind,
+            "head": self.head.name,
             "decode": self.decode_cfg.to_dict(),
             "device": str(self.device),
         }
@@ -577,7 +578,7 @@ class GraspDetector:
             t_net = time.perf_counter()
             size = (self.input_size, self.input_size)
             cfg = replace(self.decode_cfg, top_k=int(top_k))
-            preds, scores = decode_predictions(outputs, size, cfg, self.output_kind)
+            preds, scores = self.head.decode(outputs, size, cfg)
 
         results = []
         for i, f in enumerate(frames):
@@ -599,13 +600,9 @@ class GraspDetector:
             if return_enhanced:
                 det.enhanced = outputs["enhanced"][i].permute(1, 2, 0).float().cpu().numpy()
                 det.enhanced_frame = det.to_frame(det.enhanced)
-            if return_maps and self.output_kind == "maps":
-                o = {k: outputs[k][i, 0].float() for k in ("quality", "cos", "sin", "opening")}
-                det.maps = {
-                    "quality": o["quality"].cpu().numpy(),
-                    "angle": (0.5 * torch.atan2(o["sin"], o["cos"])).cpu().numpy(),
-                    "opening": (o["opening"] * self.decode_cfg.opening_scale).cpu().numpy(),
-                }
+            if return_maps and self.head.has_maps:
+                maps = self.head.maps(outputs, i, self.decode_cfg.opening_scale)
+                det.maps = {k: v.numpy() for k, v in maps.items()}
             results.append(det)
         end = time.perf_counter()
         self.last_timing = {

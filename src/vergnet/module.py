@@ -2,27 +2,49 @@
 
 Training minimises ``L_total = λ L_grasp + μ L_enhance`` (Eq. 16). The enhancement term exists only
 when the network has the enhancement branch (B_FE) AND ``enhancement.enabled`` is true: that switch
-is the paper's Table III ablation. Validation and test decode the predicted maps into ranked grasps
-and score them with the rectangle metric (``GraspAccuracy`` plus the whole threshold grid).
+is the paper's Table III ablation. What the network outputs, its grasp loss and its decoding belong
+to its head (``vergnet.heads``). Validation and test decode the outputs into ranked grasps and
+score them with the rectangle metric (``GraspAccuracy`` plus the whole threshold grid); the test
+step also returns the per-image grasps for ``vergnet.evaluation.EvaluationWriter``.
 
-The module stores its whole configuration with ``save_hyperparameters``; a checkpoint therefore
-rebuilds its network with ``GraspModule.load_from_checkpoint(path)``, no Hydra config needed.
+Training stops at the first non-finite loss with an error naming the step, the term and the
+learning rate (``TrainingDiverged``). The global torch RNG (dropout, the regression head's choice
+of rectangle) is re-seeded from (seed, epoch) at every epoch start, so a run resumed from an
+epoch-end checkpoint continues exactly as the uninterrupted run would.
+
+The module stores its whole configuration with ``save_hyperparameters`` (plain dicts); a
+checkpoint rebuilds its network from that alone (``vergnet.checkpoint``), no Hydra config needed.
 """
 
 from __future__ import annotations
 
 import copy
+import hashlib
+import math
+from pathlib import Path
 
 import lightning as L
 import torch
-from hydra.utils import instantiate
 from torch import Tensor
 
-from vergnet.grasp_maps import DecodeConfig, decode_outputs
-from vergnet.losses import enhancement_loss, grasp_loss, regression_loss, total_loss
+from vergnet.checkpoint import (
+    CheckpointError,
+    build_network,
+    network_state,
+    read_checkpoint,
+    state_mismatch,
+)
+from vergnet.grasp_maps import DecodeConfig
+from vergnet.heads import decode_with, has_enhancement, head_of
+from vergnet.losses import enhancement_loss, total_loss
+from vergnet.losses.config import EnhancementConfig, LossConfig
 from vergnet.metrics import GraspAccuracy, GraspAccuracyGrid
+from vergnet.metrics.config import MetricConfig
 from vergnet.models import count_parameters
-from vergnet.models.alexnet import decode_regression, encode_regression
+
+
+class TrainingDiverged(RuntimeError):
+    """A loss became NaN or infinite: training cannot go on meaningfully."""
 
 
 def _plain(cfg) -> dict:
@@ -39,18 +61,19 @@ def _plain(cfg) -> dict:
     return copy.deepcopy(dict(cfg))
 
 
-def decode_predictions(
-    outputs: dict[str, Tensor], size: tuple[int, int], config: DecodeConfig, output_kind: str
-) -> tuple[list[Tensor], list[Tensor]]:
-    """Any network's outputs -> (ranked grasps ``Tensor[K_i, 5]`` in input pixels, scores).
+def epoch_seed(seed: int, epoch: int) -> int:
+    """A seed for epoch ``epoch`` of a run seeded ``seed`` (stable across processes)."""
+    digest = hashlib.sha256(f"train:{int(seed)}:{int(epoch)}".encode()).digest()
+    return int.from_bytes(digest[:8], "big") & (2**63 - 1)
 
-    ``output_kind`` "maps": peak picking on the four maps; "grasp": the direct regression of one
-    grasp per image (AlexNet), scored 1. Used by the module, evaluation and robot inference alike.
-    """
-    if output_kind == "grasp":
-        rows = decode_regression(outputs["grasp"], size[0], size[1], config.opening_scale)
-        return list(rows), [torch.ones(1, device=rows.device) for _ in range(rows.shape[0])]
-    return decode_outputs(outputs, config)
+
+def _partial(cfg: dict, what: str):
+    """``{"_target_": ..., "_partial_": true, **kwargs}`` -> a callable taking the rest."""
+    from hydra.utils import instantiate
+
+    if "_target_" not in cfg:
+        raise ValueError(f"{what} needs a _target_ (e.g. torch.optim.Adam), got {cfg}")
+    return instantiate({**cfg, "_partial_": True})
 
 
 class GraspModule(L.LightningModule):
@@ -59,12 +82,19 @@ class GraspModule(L.LightningModule):
     Args:
         net: config of the torch module, with ``_target_`` (``conf/model/<name>.yaml``'s ``net``).
         model_name: a short name for tables and tags.
-        enhancement: ``enabled`` (B_FE on/off) and the L_enhance weights (α, β, γ, exposure level).
-        loss: ``kind`` of the grasp loss (smooth_l1 | mse), ``lam`` (λ) and ``mu`` (μ).
-        optimizer: Adam ``lr`` and ``weight_decay``; scheduler: cosine ``eta_min`` (per step).
+        enhancement: ``enabled`` (B_FE on/off) and L_enhance's weights: ``exposure_weight`` (α),
+            ``color_weight`` (β), ``smoothness_weight`` (γ of Eq. 15) and ``exposure_level``
+            (E of Eq. 12: a number, or "clean_mean" for each image's own clean mean grey level).
+        loss: ``kind`` of the grasp loss (smooth_l1 | mse), its ``reduction`` over pixels
+            (mean | sum, the literal Eq. 9), ``lam`` (λ) and ``mu`` (μ).
+        optimizer: a partial config (``_target_: torch.optim.Adam``, ``lr``, ...).
+        scheduler: a partial config of a torch LR scheduler stepped every optimiser step (its
+            ``T_max``, when it has one and it is null, becomes the number of training steps), or
+            None for a constant learning rate.
         decode: ``DecodeConfig`` fields (peak picking, opening scale, jaw rule).
         metric: ``iou_threshold``, ``angle_threshold`` (degrees), ``top_k`` and the grid's
             ``iou_thresholds`` / ``angle_thresholds``.
+        seed: the run's seed; each epoch re-seeds torch's global RNG from (seed, epoch).
     """
 
     def __init__(
@@ -77,47 +107,75 @@ class GraspModule(L.LightningModule):
         scheduler: dict | None = None,
         decode: dict | None = None,
         metric: dict | None = None,
+        seed: int = 0,
     ):
         super().__init__()
-        net, enhancement, loss = _plain(net), _plain(enhancement), _plain(loss)
-        optimizer, scheduler = _plain(optimizer), _plain(scheduler)
-        decode, metric = _plain(decode), _plain(metric)
+        enh = EnhancementConfig.from_mapping(_plain(enhancement))
+        loss_cfg = LossConfig.from_mapping(_plain(loss))
+        metric_cfg = MetricConfig.from_mapping(_plain(metric))
+        optimizer = _plain(optimizer) or {"_target_": "torch.optim.Adam", "lr": 1e-3}
+        scheduler = _plain(scheduler) if scheduler else None
         self.save_hyperparameters(
             {
-                "net": net,
+                "net": _plain(net),
                 "model_name": model_name,
-                "enhancement": enhancement,
-                "loss": loss,
+                "enhancement": enh.to_dict(),
+                "loss": loss_cfg.to_dict(),
                 "optimizer": optimizer,
                 "scheduler": scheduler,
-                "decode": decode,
-                "metric": metric,
+                "decode": _plain(decode),
+                "metric": metric_cfg.to_dict(),
+                "seed": int(seed),
             }
         )
-        self.net = instantiate(net)
-        self.output_kind = getattr(self.net, "output_kind", "maps")
-        self.use_enhancement = bool(enhancement.get("enabled", True)) and getattr(
-            self.net, "has_enhancement", False
-        )
+        self.net = build_network(self.hparams.net)
+        self.head = head_of(self.net)
+        self.use_enhancement = enh.enabled and has_enhancement(self.net)
+        self.exposure_level = enh.exposure_level
+        # enhancement_loss names the weights after the paper's symbols α, β, γ.
         self.enh_weights = {
-            k: enhancement[k]
-            for k in ("alpha", "beta", "gamma", "exposure_level", "region", "patch")
-            if k in enhancement
+            "alpha": enh.exposure_weight,
+            "beta": enh.color_weight,
+            "gamma": enh.smoothness_weight,
         }
-        self.loss_kind = loss.get("kind", "smooth_l1")
-        self.lam, self.mu = float(loss.get("lam", 1.0)), float(loss.get("mu", 0.9))
-        self.decode_cfg = DecodeConfig(**decode)
-        m = {"iou_threshold": 0.25, "angle_threshold": 30.0, "top_k": 1, **metric}
+        self.loss_cfg = loss_cfg
+        m = metric_cfg
+        self.decode_cfg = decode_with(DecodeConfig(**self.hparams.decode), m.top_k)
+        acc = {"iou_threshold": m.iou_threshold, "angle_threshold": m.angle_threshold}
+        acc["top_k"] = m.top_k
         grid = {
-            "iou_thresholds": tuple(m.pop("iou_thresholds", (0.25, 0.30, 0.35))),
-            "angle_thresholds": tuple(m.pop("angle_thresholds", (30.0, 25.0, 20.0))),
-            "top_k": m["top_k"],
+            "iou_thresholds": tuple(m.iou_thresholds),
+            "angle_thresholds": tuple(m.angle_thresholds),
+            "top_k": m.top_k,
         }
-        if self.decode_cfg.top_k < m["top_k"]:
-            self.decode_cfg.top_k = m["top_k"]  # the metric needs that many ranked grasps
         for stage in ("val", "test"):
-            setattr(self, f"{stage}_acc", GraspAccuracy(**m))
+            setattr(self, f"{stage}_acc", GraspAccuracy(**acc))
             setattr(self, f"{stage}_grid", GraspAccuracyGrid(**grid))
+
+    @classmethod
+    def from_checkpoint(
+        cls, path: str | Path, decode: dict | None = None, metric: dict | None = None
+    ) -> GraspModule:
+        """The module of a checkpoint, weights loaded strictly; ``decode`` / ``metric`` replace
+        the stored settings (evaluation overrides) instead of mutating them afterwards."""
+        raw = read_checkpoint(path)
+        hp = dict(raw["hyper_parameters"])
+        if decode is not None:
+            hp["decode"] = decode
+        if metric is not None:
+            hp["metric"] = metric
+        known = {"net", "model_name", "enhancement", "loss", "optimizer", "scheduler"}
+        known |= {"decode", "metric", "seed"}
+        try:
+            module = cls(**{k: v for k, v in hp.items() if k in known})
+        except (TypeError, ValueError) as err:
+            raise CheckpointError(path, f"its settings cannot build the module: {err}") from None
+        state = network_state(raw["state_dict"])
+        problem = state_mismatch(module.net, state)
+        if problem:
+            raise CheckpointError(path, f"its weights do not fit its own network: {problem}")
+        module.net.load_state_dict(state, strict=True)
+        return module
 
     # --- forward and decoding ----------------------------------------------------------------
 
@@ -125,14 +183,9 @@ class GraspModule(L.LightningModule):
         """Network outputs; the enhancement head runs only when ``rgb_dark`` is given."""
         return self.net(x, rgb_dark=rgb_dark)
 
-    def decode(
-        self, outputs: dict[str, Tensor], size: tuple[int, int], config: DecodeConfig | None = None
-    ):
-        """Outputs -> (list of Tensor[K_i, 5] ranked grasps in input pixels, list of scores).
-
-        ``config`` replaces ``self.decode_cfg`` for this call (e.g. another ``top_k``).
-        """
-        return decode_predictions(outputs, size, config or self.decode_cfg, self.output_kind)
+    def decode(self, outputs: dict[str, Tensor], size: tuple[int, int]):
+        """Outputs -> (list of Tensor[K_i, 5] ranked grasps in input pixels, list of scores)."""
+        return self.head.decode(outputs, size, self.decode_cfg)
 
     @property
     def num_parameters(self) -> int:
@@ -140,52 +193,58 @@ class GraspModule(L.LightningModule):
 
     # --- losses ------------------------------------------------------------------------------
 
-    def _regression_targets(self, batch: dict) -> tuple[Tensor, Tensor]:
-        """One ground-truth rectangle per image (Redmon & Angelova train against a random one)."""
-        size = batch["x"].shape[-2:]
-        rows, keep = [], []
-        for i, g in enumerate(batch["grasps"]):
-            if g.shape[0]:
-                j = torch.randint(g.shape[0], ()) if self.training else 0
-                rows.append(g[j])
-                keep.append(i)
-        if not rows:
-            return torch.zeros(0, 6, device=self.device), torch.zeros(0, dtype=torch.long)
-        target = encode_regression(
-            torch.stack(rows), size[0], size[1], self.decode_cfg.opening_scale
-        )
-        return target, torch.tensor(keep, device=self.device)
+    def _exposure_level(self, batch: dict) -> float | Tensor:
+        if self.exposure_level == "clean_mean":
+            return batch["rgb"].mean(dim=(1, 2, 3))  # [B]: each clean crop's mean grey level
+        return float(self.exposure_level)
 
     def _losses(self, batch: dict, outputs: dict[str, Tensor]) -> dict[str, Tensor]:
-        terms: dict[str, Tensor] = {}
-        if self.output_kind == "grasp":
-            target, keep = self._regression_targets(batch)
-            if keep.numel():
-                reg = regression_loss(outputs["grasp"][keep], target)
-            else:
-                reg = {"total": outputs["grasp"].sum() * 0.0}
-            grasp_total = reg["total"]
-        else:
-            g = grasp_loss(outputs, batch["maps"], kind=self.loss_kind)
-            terms.update({f"grasp_{k}": v for k, v in g.items() if k != "total"})
-            grasp_total = g["total"]
-        terms["grasp"] = grasp_total
+        g = self.head.grasp_loss(
+            outputs,
+            batch,
+            self.decode_cfg.opening_scale,
+            kind=self.loss_cfg.kind,
+            reduction=self.loss_cfg.reduction,
+            training=self.training,
+        )
+        terms = {f"grasp_{k}": v for k, v in g.items() if k != "total" and len(g) > 1}
+        terms["grasp"] = g["total"]
         enh_total = None
         if self.use_enhancement:
             e = enhancement_loss(
-                outputs["enhanced"], batch["rgb_dark"], outputs["curves"], **self.enh_weights
+                outputs["enhanced"],
+                batch["rgb_dark"],
+                outputs["curves"],
+                exposure_level=self._exposure_level(batch),
+                **self.enh_weights,
             )
             terms.update({f"enh_{k}": v for k, v in e.items() if k != "total"})
             terms["enhance"] = enh_total = e["total"]
-        terms["loss"] = total_loss(grasp_total, enh_total, lam=self.lam, mu=self.mu)
+        lam, mu = self.loss_cfg.lam, self.loss_cfg.mu
+        terms["loss"] = total_loss(g["total"], enh_total, lam=lam, mu=mu)
         return terms
+
+    def _check_finite(self, terms: dict[str, Tensor], stage: str) -> None:
+        if bool(torch.isfinite(terms["loss"])):
+            return
+        bad = [k for k, v in terms.items() if k != "loss" and not bool(torch.isfinite(v))]
+        lr = float("nan")
+        if self._trainer is not None and self.trainer.optimizers:
+            lr = self.trainer.optimizers[0].param_groups[0]["lr"]
+        raise TrainingDiverged(
+            f"{stage} loss is {float(terms['loss'])} at epoch {self.current_epoch}, step "
+            f"{self.global_step}: non-finite term(s) {bad or ['loss']} (learning rate {lr:.3g}). "
+            "The learning rate is probably too high (optimizer.lr) or the data holds non-finite "
+            "values; no checkpoint of the diverged weights is kept."
+        )
 
     # --- steps ---------------------------------------------------------------------------------
 
-    def _shared_step(self, batch: dict, stage: str) -> Tensor:
+    def _shared_step(self, batch: dict, stage: str):
         with_enh = self.use_enhancement
         outputs = self(batch["x"], rgb_dark=batch["rgb_dark"] if with_enh else None)
         terms = self._losses(batch, outputs)
+        self._check_finite(terms, stage)
         bs = batch["x"].shape[0]
         on_step = stage == "train"
         self.log_dict(
@@ -205,19 +264,20 @@ class GraspModule(L.LightningModule):
             on_epoch=True,
             sync_dist=stage != "train",
         )
-        if stage != "train":
-            preds, _ = self.decode(outputs, tuple(batch["x"].shape[-2:]))
-            getattr(self, f"{stage}_acc").update(preds, batch["grasps"])
-            getattr(self, f"{stage}_grid").update(preds, batch["grasps"])
-            self.log(
-                f"{stage}/grasp_acc",
-                getattr(self, f"{stage}_acc"),
-                prog_bar=True,
-                on_step=False,
-                on_epoch=True,
-                batch_size=bs,
-            )
-        return terms["loss"]
+        if stage == "train":
+            return terms["loss"]
+        preds, scores = self.decode(outputs, tuple(batch["x"].shape[-2:]))
+        getattr(self, f"{stage}_acc").update(preds, batch["grasps"])
+        getattr(self, f"{stage}_grid").update(preds, batch["grasps"])
+        self.log(
+            f"{stage}/grasp_acc",
+            getattr(self, f"{stage}_acc"),
+            prog_bar=True,
+            on_step=False,
+            on_epoch=True,
+            batch_size=bs,
+        )
+        return {"preds": preds, "scores": scores, "outputs": outputs}
 
     def training_step(self, batch: dict, batch_idx: int) -> Tensor:
         return self._shared_step(batch, "train")
@@ -225,8 +285,9 @@ class GraspModule(L.LightningModule):
     def validation_step(self, batch: dict, batch_idx: int) -> None:
         self._shared_step(batch, "val")
 
-    def test_step(self, batch: dict, batch_idx: int) -> None:
-        self._shared_step(batch, "test")
+    def test_step(self, batch: dict, batch_idx: int) -> dict:
+        """Also returns {"preds", "scores", "outputs"} for the evaluation writer."""
+        return self._shared_step(batch, "test")
 
     def _log_grid(self, stage: str) -> None:
         grid = getattr(self, f"{stage}_grid")
@@ -240,6 +301,11 @@ class GraspModule(L.LightningModule):
     def on_test_epoch_end(self) -> None:
         self._log_grid("test")
 
+    def on_train_epoch_start(self) -> None:
+        # Dropout and the regression head's random rectangle draw from torch's global RNG: make
+        # that a function of (seed, epoch), so a resumed run replays exactly what it would have.
+        torch.manual_seed(epoch_seed(self.hparams.seed, self.current_epoch))
+
     def predict_step(self, batch: dict, batch_idx: int):
         outputs = self(batch["x"])
         grasps, scores = self.decode(outputs, tuple(batch["x"].shape[-2:]))
@@ -248,15 +314,18 @@ class GraspModule(L.LightningModule):
     # --- optimisation --------------------------------------------------------------------------
 
     def configure_optimizers(self):
-        o = {"lr": 1e-3, "weight_decay": 0.0, **self.hparams.optimizer}
-        optimizer = torch.optim.Adam(self.parameters(), lr=o["lr"], weight_decay=o["weight_decay"])
-        s = {"name": "cosine", "eta_min": 0.0, **self.hparams.scheduler}
-        if s["name"] in (None, "none"):
+        optimizer = _partial(self.hparams.optimizer, "optimizer")(self.parameters())
+        cfg = self.hparams.scheduler
+        if not cfg:
             return optimizer
-        if s["name"] != "cosine":
-            raise ValueError(f"scheduler.name must be cosine or none, got {s['name']!r}")
-        total = max(1, int(self.trainer.estimated_stepping_batches))
-        cosine = torch.optim.lr_scheduler.CosineAnnealingLR(
-            optimizer, T_max=total, eta_min=s["eta_min"]
-        )
-        return {"optimizer": optimizer, "lr_scheduler": {"scheduler": cosine, "interval": "step"}}
+        make = _partial(cfg, "scheduler")
+        kwargs = {}
+        if "T_max" in cfg and cfg["T_max"] is None:
+            kwargs["T_max"] = max(1, int(self.trainer.estimated_stepping_batches))
+        if not math.isfinite(float(self.trainer.estimated_stepping_batches)):
+            raise ValueError("scheduler: the number of training steps is unknown (max_epochs=-1?)")
+        scheduler = make(optimizer, **kwargs)
+        return {
+            "optimizer": optimizer,
+            "lr_scheduler": {"scheduler": scheduler, "interval": "step"},
+        }

@@ -38,9 +38,10 @@ def build_module(cfg: DictConfig) -> GraspModule:
         enhancement=cfg.enhancement,
         loss=cfg.loss,
         optimizer=cfg.optimizer,
-        scheduler=cfg.scheduler,
+        scheduler=cfg.get("scheduler"),
         decode=cfg.decode,
         metric=cfg.metric,
+        seed=cfg.get("seed") or 0,
     )
     if cfg.get("require_init") and not cfg.get("init_from"):
         raise ValueError(
@@ -132,9 +133,7 @@ def _evaluate_best(
 ) -> None:
     """metrics.json / per_image.csv / panels for the tested checkpoint, for report.py."""
     if best:
-        module = GraspModule.load_from_checkpoint(
-            best, map_location=module.device, weights_only=False
-        )
+        module = GraspModule.from_checkpoint(best).to(module.device)
     evaluate_module(
         module,
         datamodule,

@@ -100,7 +100,7 @@ def spatial_consistency_loss(enhanced: Tensor, original: Tensor, region: int = 4
     return per_image.mean()
 
 
-def exposure_loss(enhanced: Tensor, level: float = 0.6, patch: int = 16) -> Tensor:
+def exposure_loss(enhanced: Tensor, level: float | Tensor = 0.6, patch: int = 16) -> Tensor:
     """Exposure control L_ce (Eq. 12).
 
         L_ce = 1/C sum_e |H_e - E|
@@ -111,7 +111,9 @@ def exposure_loss(enhanced: Tensor, level: float = 0.6, patch: int = 16) -> Tens
 
     Args:
         enhanced: Tensor[B,3,H,W], the enhanced image in [0, 1].
-        level: E, the target grey level.
+        level: E, the target grey level: a number (Zero-DCE: 0.6), or Tensor[B] with one level per
+            image (the paper's "average gray value of the normal-light image": each image's own
+            clean mean grey level, ``enhancement.exposure_level=clean_mean``).
         patch: side of the square patches in pixels (paper / Zero-DCE: 16).
 
     Returns:
@@ -119,6 +121,12 @@ def exposure_loss(enhanced: Tensor, level: float = 0.6, patch: int = 16) -> Tens
     """
     _check_rgb("enhanced", enhanced)
     _check_size("enhanced", enhanced, patch, "patch")
+    if isinstance(level, Tensor):
+        if level.shape != (enhanced.shape[0],):
+            raise ValueError(
+                f"level must be a number or Tensor[B={enhanced.shape[0]}], got {tuple(level.shape)}"
+            )
+        level = level.to(enhanced).view(-1, 1, 1, 1)
     # Every image has the same number of patches, so one mean covers 1/C and the batch.
     return (_region_means(enhanced, patch) - level).abs().mean()
 
@@ -183,7 +191,7 @@ def enhancement_loss(
     alpha: float = 10.0,
     beta: float = 5.0,
     gamma: float = 1600.0,
-    exposure_level: float = 0.6,
+    exposure_level: float | Tensor = 0.6,
     region: int = 4,
     patch: int = 16,
 ) -> dict[str, Tensor]:
@@ -194,7 +202,7 @@ def enhancement_loss(
         original: Tensor[B,3,H,W], the low-light input it came from.
         curve_map: Tensor[B,3M,H',W'], the curve parameters (same batch size).
         alpha, beta, gamma: weights of exposure, colour, smoothness (paper: 10, 5, 1600).
-        exposure_level: E of Eq. 12. region: side for Eq. 11. patch: side for Eq. 12.
+        exposure_level: E of Eq. 12 (a number or Tensor[B], see exposure_loss). region: side for Eq. 11. patch: side for Eq. 12.
 
     Returns:
         dict of scalar tensors: the UNWEIGHTED terms "spatial", "exposure", "color",

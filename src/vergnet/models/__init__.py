@@ -1,8 +1,8 @@
 """Grasp networks: VERGNet and its baselines, all with ``forward(x, rgb_dark=None) -> dict``.
 
-Map models (``output_kind == "maps"``) return "quality", "cos", "sin", "opening", each
-Tensor[B, 1, H, W]; VERGNet (``has_enhancement``) adds "enhanced" and "curves" when given
-``rgb_dark``. AlexNetGrasp (``output_kind == "grasp"``) returns {"grasp": Tensor[B, 6]}.
+Map models (``head == "maps"``, see vergnet.heads) return "quality", "cos", "sin", "opening", each
+Tensor[B, 1, H, W]; VERGNet (``enhancement_modules``) adds "enhanced" and "curves" when given
+``rgb_dark``. AlexNetGrasp (``head == "regression"``) returns {"grasp": Tensor[B, 6]}.
 """
 
 from __future__ import annotations

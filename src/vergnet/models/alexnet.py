@@ -70,8 +70,8 @@ class AlexNetGrasp(nn.Module):
     """forward(x: Tensor[B, in_channels, H, W], rgb_dark=None) -> {"grasp": Tensor[B, 6]}
     (see ``encode_regression`` for the six numbers); H, W >= 63; ``rgb_dark`` is ignored."""
 
-    has_enhancement = False
-    output_kind = "grasp"
+    head = "regression"  # vergnet.heads: what the outputs are and how they become grasps
+    enhancement_modules: tuple[str, ...] = ()
 
     def __init__(self, in_channels: int = 4, width: float = 1.0, dropout: float = 0.5):
         super().__init__()

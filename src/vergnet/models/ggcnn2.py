@@ -39,8 +39,8 @@ class GGCNN2(nn.Module):
     "opening"}: each Tensor[B, 1, H, W]; ``rgb_dark`` is ignored.
     """
 
-    has_enhancement = False
-    output_kind = "maps"
+    head = "maps"  # vergnet.heads: what the outputs are and how they become grasps
+    enhancement_modules: tuple[str, ...] = ()
 
     def __init__(
         self,

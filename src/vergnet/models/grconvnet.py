@@ -49,8 +49,8 @@ class GRConvNet(nn.Module):
     the four heads (0 disables it: v1's published setting).
     """
 
-    has_enhancement = False
-    output_kind = "maps"
+    head = "maps"  # vergnet.heads: what the outputs are and how they become grasps
+    enhancement_modules: tuple[str, ...] = ()
 
     def __init__(self, in_channels: int = 4, channels: int = 32, dropout: float = 0.0):
         super().__init__()

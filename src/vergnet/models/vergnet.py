@@ -69,8 +69,8 @@ class VERGNet(nn.Module):
     - Default PyTorch initialisation.
     """
 
-    has_enhancement = True
-    output_kind = "maps"
+    head = "maps"  # vergnet.heads: what the outputs are and how they become grasps
+    enhancement_modules: tuple[str, ...] = ("enhance_head",)  # B_FE only: export drops it
 
     def __init__(
         self,
