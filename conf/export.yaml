@@ -24,6 +24,9 @@ decode:
   min_distance: null
   threshold: null
   border: null
+  angle_smoothing: null
+  blur_edge: null
+  blur_truncate: null
   top_k: null
   jaw_rule: null
   jaw_ratio: null

@@ -14,7 +14,8 @@ ckpt_path: ???
 # One frame: RGB (png / jpg) and depth (tiff metres, .npy in depth_unit, or 16-bit .png millimetres).
 rgb: null
 depth: null
-depth_unit: m               # m | mm | auto (median > 20 -> mm); folder mode reads metres
+depth_unit: m               # m | cm | mm | auto (a 0.1-3 m tabletop in exactly one unit, else an
+                            # error); folder mode reads metres
 # A folder: the dataset readers find and load the images (the same loading as evaluation).
 input_dir: null
 format: cornell             # cornell | jacquard
@@ -23,6 +24,9 @@ limit: null                 # only the first N images of the folder
 draw_labels: true           # folder mode: draw the folder's ground-truth rectangles in red
 top_k: 1                    # grasps per image, best first
 device: auto                # auto | cpu | cuda | cuda:1
+backend: auto               # torch (the .ckpt) | onnx (ckpt_path=<file>.onnx, or the export beside
+                            # the .ckpt: <stem>.onnx + .onnx.json) | auto (onnx for a .onnx path)
+num_threads: null           # intra-op threads; null: 1 on <= 2 cores, else min(4, cores // 2)
 crop: null                  # null: checkpoint's eval_crop if label-free, else image_center
                             # | image_center | mask_center | [x, y] (frame px)
 return_enhanced: false      # also run VERGNet's enhancement head and show the enhanced image
@@ -34,6 +38,9 @@ decode:
   min_distance: null
   threshold: null
   border: null
+  angle_smoothing: null
+  blur_edge: null
+  blur_truncate: null
   jaw_rule: null
   jaw_ratio: null
   jaw_px: null

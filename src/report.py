@@ -7,8 +7,10 @@ Thin Hydra entry point over ``vergnet.report.run_report``: collects every metric
 import hydra
 from omegaconf import DictConfig
 
-import vergnet  # noqa: F401  (registers the config resolvers before Hydra composes)
+from vergnet.config import register_resolvers
 from vergnet.report import run_report
+
+register_resolvers()  # OmegaConf resolvers, before Hydra composes
 
 
 @hydra.main(version_base="1.3", config_path="../conf", config_name="report")

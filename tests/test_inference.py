@@ -21,7 +21,7 @@ from vergnet.data.cornell import discover_cornell, load_cornell
 from vergnet.data.datamodule import GraspDataModule
 from vergnet.data.depth import inpaint_depth
 from vergnet.data.preprocess import crop_matrix, prepare_frame
-from vergnet.grasp import transform_grasps
+from vergnet.detections import transform_rows
 from vergnet.inference import Detections, GraspDetector
 from vergnet.prediction import predict
 from vergnet.training import train
@@ -119,21 +119,22 @@ def test_detect_one_frame_in_original_pixels(detector, tiny):
     assert det.image_size == (h, w) and det.crop_mode == "image_center"
     assert det.crop_center == ((w - 1) / 2, (h - 1) / 2)
     scores = det.scores()
-    assert torch.all(scores[:-1] >= scores[1:])  # best first
-    rows = det.as_tensor()
-    assert rows.shape == (3, 5)
+    assert np.all(scores[:-1] >= scores[1:])  # best first
+    rows = det.as_array()
+    assert rows.shape == (3, 5) and det.as_tensor().shape == (3, 5)
     # Centres lie inside the image and inside the 100 px crop window around its centre.
-    assert torch.all((rows[:, 0] >= (w - 1) / 2 - 50) & (rows[:, 0] <= (w - 1) / 2 + 50))
-    assert torch.all((rows[:, 1] >= (h - 1) / 2 - 50) & (rows[:, 1] <= (h - 1) / 2 + 50))
-    assert torch.all((rows[:, 2] >= -math.pi / 2) & (rows[:, 2] < math.pi / 2))
-    assert torch.all(
-        rows[:, 3] >= 1
-    )  # the decoder keeps openings >= 1 px (untrained nets go negative)
-    # Frame and input grasps differ exactly by the crop matrix (an untrained model may predict
-    # negative openings: the refitted rectangle is the same with positive lengths).
-    back = transform_grasps(rows.double(), det.matrix).float()
-    assert torch.allclose(back[:, :3], det.input_grasps[:, :3], atol=1e-4)
-    assert torch.allclose(back[:, 3:], det.input_grasps[:, 3:].abs(), atol=1e-4)
+    assert np.all((rows[:, 0] >= (w - 1) / 2 - 50) & (rows[:, 0] <= (w - 1) / 2 + 50))
+    assert np.all((rows[:, 1] >= (h - 1) / 2 - 50) & (rows[:, 1] <= (h - 1) / 2 + 50))
+    assert np.all((rows[:, 2] >= -math.pi / 2) & (rows[:, 2] < math.pi / 2))
+    assert np.all(rows[:, 3] >= 1)  # the decoder keeps openings >= 1 px (untrained nets go < 0)
+    # Frame and input grasps differ exactly by the crop matrix.
+    back = transform_rows(rows, det.matrix)
+    np.testing.assert_allclose(back, det.input_grasps, atol=1e-6)
+    # ... which is the torch geometry's (vergnet.grasp) too.
+    from vergnet.grasp import transform_grasps
+
+    torch_back = transform_grasps(torch.from_numpy(rows), torch.from_numpy(det.matrix))
+    np.testing.assert_allclose(torch_back.numpy(), back, atol=1e-9)
     record = json.loads(json.dumps(det.to_dict()))
     assert record["image_size"] == [h, w] and len(record["grasps"]) == 3
     assert record["grasps"][0]["quality"] == pytest.approx(float(scores[0]))
@@ -167,7 +168,7 @@ def test_input_is_evaluations_input(detector, tiny):
     finally:
         hook.remove()
     assert torch.equal(seen[0][0], item["x"])
-    assert torch.allclose(det.matrix.float(), item["matrix"])
+    np.testing.assert_allclose(det.matrix, item["matrix"].double().numpy(), rtol=1e-6)
 
 
 def test_holes_are_inpainted_like_the_readers(detector, tiny):
@@ -180,8 +181,9 @@ def test_holes_are_inpainted_like_the_readers(detector, tiny):
         rgb.astype(np.float32) / 255.0, inpaint_depth(depth), matrix, 64, "rgbd"
     )
     got = detector.prepare(rgb, depth)
-    assert torch.equal(got["x"], expected["x"]) and torch.equal(got["rgb"], expected["rgb"])
-    assert torch.equal(got["matrix"], matrix)
+    assert torch.equal(torch.from_numpy(got["x"]), expected["x"])
+    assert torch.equal(torch.from_numpy(got["rgb"]), expected["rgb"])
+    assert torch.equal(torch.from_numpy(got["matrix"]), matrix)  # bit for bit
 
 
 def test_rgb_and_depth_encodings_agree(detector, tiny):
@@ -323,13 +325,22 @@ def _nan_depth():
         (frame()[0].astype(np.uint16), frame()[1], {}, "dtype uint16"),
         (np.zeros((0, 160, 3), np.uint8), frame()[1], {}, "empty"),
         (frame()[0], frame()[1].astype(bool), {}, "dtype bool"),
-        (frame()[0], frame()[1], {"depth_unit": "cm"}, "depth_unit"),
+        (frame()[0], frame()[1], {"depth_unit": "inch"}, "depth_unit must be one of"),
         (frame()[0], frame()[1], {"depth_unit": "mm"}, "depth_unit='m'"),
-        (frame()[0], frame()[1] * 1000, {}, "millimetres"),
+        (frame()[0], frame()[1] * 1000, {}, "depth_unit='mm'"),
+        (frame()[0], frame()[1] * 300, {"depth_unit": "auto"}, "ambiguous.*'cm' or 'mm'"),
+        (frame()[0], frame()[1] * 10, {"depth_unit": "auto"}, "fits no unit"),
+        (frame()[0], frame()[1] * 1e4, {"depth_unit": "auto"}, "fits no unit"),
+        (frame()[0], frame()[1] / 10, {"depth_unit": "auto"}, "fits no unit"),
+        (frame()[0], np.repeat(frame()[1][..., None], 3, 2), {}, "3 channels"),
+        (frame()[0][:1, :1], frame()[1][:1, :1], {}, "at least 16 px"),
+        (frame(49, 200)[0], frame(49, 200)[1], {}, "less than half the checkpoint's 100 px crop"),
+        (frame()[0], frame()[1], {"crop": (200.0, 50.0)}, r"crop centre \(200, 50\) lies outside"),
+        (frame()[0], frame()[1], {"crop": (-1.0, 50.0)}, "lies outside"),
         (frame()[0], frame()[1], {"crop": "gt_center"}, "ground-truth"),
         (frame()[0], frame()[1], {"top_k": 0}, "top_k"),
         ([frame()[0]] * 2, [frame()[1]], {}, "2 rgb frames but 1 depth"),
-        (frame()[0], [frame()[1]], {}, "rgb is one frame but depth is a batch"),
+        (frame()[0], [frame()[1]], {}, r"rgb is one frame \(120, 160, 3\) but depth is a batch"),
     ],
 )
 def test_bad_frames_raise(rgb, depth, kwargs, message):

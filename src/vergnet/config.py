@@ -1,4 +1,4 @@
-"""OmegaConf resolvers the configs use; registered once when ``vergnet`` is imported."""
+"""OmegaConf resolvers the configs use; the entry points register them (``register_resolvers``)."""
 
 from __future__ import annotations
 

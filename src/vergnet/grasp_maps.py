@@ -11,22 +11,23 @@ of every positive rectangle. Where rectangles overlap, a pixel takes the angle a
 rectangle it lies most centrally in (smallest normalised distance to that rectangle's centre), a
 deterministic rule that does not depend on file order.
 
-Decoding: Gaussian-smooth Q (and cos / sin / opening), take local maxima of Q that are at least
+Decoding: Gaussian-smooth Q (and the angle and opening), take local maxima of Q that are at least
 ``min_distance`` pixels apart (Chebyshev), above ``threshold`` and at least ``border`` pixels from the
 image edge, rank them by Q and keep the ``top_k`` best. The jaw size is not predicted; it follows a
 rule (``jaw_rule``): a fraction of the opening (GR-ConvNet uses one half) or a fixed pixel size.
-Every parameter lives in :class:`DecodeConfig`, which is configuration and is recorded with results.
+Every parameter lives in :class:`DecodeConfig` (``vergnet.decode_config``, re-exported here), which
+is configuration and is recorded with results; ``vergnet.numpy_decode`` is the same decoder in numpy.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
 
 import torch
 import torch.nn.functional as F
 from torch import Tensor
 
+from vergnet.decode_config import DecodeConfig, kernel_radius
 from vergnet.grasp import check_grasps
 
 MAP_KEYS = ("quality", "cos", "sin", "opening")
@@ -75,71 +76,45 @@ def encode_grasp_maps(
     return maps
 
 
-@dataclass
-class DecodeConfig:
-    """How maps become grasps; recorded with every result (GUIDE §4).
-
-    Distances are in output-map pixels; ``opening_scale`` must equal the encoder's.
-    """
-
-    opening_scale: float = 150.0
-    quality_sigma: float = 2.0  # Gaussian smoothing of Q before peak picking (GR-ConvNet: 2)
-    angle_sigma: float = 2.0  # smoothing of cos 2θ / sin 2θ (before atan2, so no wrap-around)
-    opening_sigma: float = 1.0
-    min_distance: int = 20  # peaks closer than this (Chebyshev, px) are merged, best kept
-    threshold: float = 0.2  # a peak must have smoothed Q > threshold
-    border: int = 0  # peaks within this many pixels of the edge are ignored
-    top_k: int = 1  # grasps returned per image, best first
-    jaw_rule: str = "ratio"  # "ratio": jaw = jaw_ratio * opening; "fixed": jaw = jaw_px
-    jaw_ratio: float = 0.5
-    jaw_px: float = 20.0
-
-    def __post_init__(self):
-        if self.jaw_rule not in ("ratio", "fixed"):
-            raise ValueError(f"decode.jaw_rule must be 'ratio' or 'fixed', got {self.jaw_rule!r}")
-        if self.top_k < 1:
-            raise ValueError(f"decode.top_k must be >= 1, got {self.top_k}")
-        if self.min_distance < 0 or self.border < 0:
-            raise ValueError("decode.min_distance and decode.border must be >= 0")
-        if self.opening_scale <= 0:
-            raise ValueError(f"decode.opening_scale must be > 0, got {self.opening_scale}")
-
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-
-def _gaussian_kernel(sigma: float, size: tuple[int, int], device, dtype) -> Tensor:
-    """Normalised 1-D Gaussian taps, radius ceil(3 sigma) (limited by the map size)."""
-    radius = max(1, int(math.ceil(3 * sigma)))
-    radius = min(radius, size[0] - 1, size[1] - 1)
+def _kernel(sigma: float, radius: int, device, dtype) -> Tensor:
+    """Normalised 1-D Gaussian taps ``Tensor[2 radius + 1]``."""
     t = torch.arange(-radius, radius + 1, device=device, dtype=dtype)
     kernel = torch.exp(-0.5 * (t / sigma) ** 2)
     return kernel / kernel.sum()
 
 
-def gaussian_blur(maps: Tensor, sigma: float) -> Tensor:
-    """Separable Gaussian smoothing of ``Tensor[B, C, H, W]`` with reflect padding (sigma in px)."""
+def _pad_mode(edge: str) -> str:
+    return {"reflect": "reflect", "nearest": "replicate"}[edge]
+
+
+def gaussian_blur(
+    maps: Tensor, sigma: float, edge: str = "reflect", truncate: float = 3.0
+) -> Tensor:
+    """Separable Gaussian smoothing of ``Tensor[B, C, H, W]`` (sigma in px); edges padded by
+    ``edge`` ("reflect" | "nearest"), kernel radius ``ceil(truncate * sigma)`` (DecodeConfig)."""
     if sigma <= 0:
         return maps
-    kernel = _gaussian_kernel(sigma, maps.shape[-2:], maps.device, maps.dtype)
-    radius = (kernel.numel() - 1) // 2
-    c = maps.shape[1]
+    radius = kernel_radius(sigma, truncate, maps.shape[-2:], edge)
+    kernel = _kernel(sigma, radius, maps.device, maps.dtype)
+    c, mode = maps.shape[1], _pad_mode(edge)
     kx = kernel.view(1, 1, 1, -1).expand(c, 1, 1, -1)
     ky = kernel.view(1, 1, -1, 1).expand(c, 1, -1, 1)
-    out = F.conv2d(F.pad(maps, (radius, radius, 0, 0), mode="reflect"), kx, groups=c)
-    return F.conv2d(F.pad(out, (0, 0, radius, radius), mode="reflect"), ky, groups=c)
+    out = F.conv2d(F.pad(maps, (radius, radius, 0, 0), mode=mode), kx, groups=c)
+    return F.conv2d(F.pad(out, (0, 0, radius, radius), mode=mode), ky, groups=c)
 
 
-def blurred_at(maps: Tensor, sigma: float, idx: Tensor) -> Tensor:
-    """``gaussian_blur(maps, sigma)`` of ``Tensor[B, 1, H, W]``, only at flat pixel indices
-    ``idx`` ``Tensor[B, K]`` -> ``Tensor[B, K]``: a (2r+1)^2 window per point instead of a full
-    blur (the decoder needs angle and opening at a handful of peaks, not everywhere)."""
+def blurred_at(
+    maps: Tensor, sigma: float, idx: Tensor, edge: str = "reflect", truncate: float = 3.0
+) -> Tensor:
+    """``gaussian_blur(maps, sigma, edge, truncate)`` of ``Tensor[B, 1, H, W]``, only at flat
+    pixel indices ``idx`` ``Tensor[B, K]`` -> ``Tensor[B, K]``: a (2r+1)^2 window per point
+    instead of a full blur (the decoder needs angle and opening at a handful of peaks)."""
     b, _, h, w = maps.shape
     if sigma <= 0:
         return torch.gather(maps.reshape(b, -1), 1, idx)
-    kernel = _gaussian_kernel(sigma, (h, w), maps.device, maps.dtype)
-    r = (kernel.numel() - 1) // 2
-    padded = F.pad(maps, (r, r, r, r), mode="reflect")[:, 0]  # [B, H + 2r, W + 2r]
+    r = kernel_radius(sigma, truncate, (h, w), edge)
+    kernel = _kernel(sigma, r, maps.device, maps.dtype)
+    padded = F.pad(maps, (r, r, r, r), mode=_pad_mode(edge))[:, 0]  # [B, H + 2r, W + 2r]
     offsets = torch.arange(2 * r + 1, device=maps.device)
     rows = (idx // w)[..., None, None] + offsets[:, None]  # [B, K, 2r+1, 1] in padded coords
     cols = (idx % w)[..., None, None] + offsets[None, :]  # [B, K, 1, 2r+1]
@@ -189,9 +164,12 @@ def decode_grasp_maps(
     sin: Tensor,
     opening: Tensor,
     config: DecodeConfig | None = None,
+    valid: Tensor | None = None,
 ) -> tuple[list[Tensor], list[Tensor]]:
     """Network maps (each ``Tensor[B, 1, H, W]``) -> per image ranked grasps and their quality.
 
+    ``valid``: optional ``Tensor[B, 1, H, W]`` (or ``[B, H, W]``) bool, the pixels a peak may lie
+    on (the robot path excludes pixels whose frame position lies outside the camera frame).
     Returns ``(grasps, scores)``: lists of length B with ``Tensor[K_i, 5]`` grasp rows in map pixels,
     best first, ``K_i <= config.top_k``, and ``Tensor[K_i]`` smoothed quality at each peak. An image
     without any peak above the threshold gets zero rows (it then counts as a failure).
@@ -199,7 +177,8 @@ def decode_grasp_maps(
     cfg = config or DecodeConfig()
     q, c, s, w = (_as_bchw(t, n) for t, n in zip((quality, cos, sin, opening), MAP_KEYS))
     b, _, h, wd = q.shape
-    q = gaussian_blur(q.float(), cfg.quality_sigma)
+    blur = {"edge": cfg.blur_edge, "truncate": cfg.blur_truncate}
+    q = gaussian_blur(q.float(), cfg.quality_sigma, **blur)
 
     # Local maxima: equal to the max over a (2d+1)^2 window, above threshold, away from the border.
     d = cfg.min_distance
@@ -209,6 +188,8 @@ def decode_grasp_maps(
         inner = torch.zeros_like(peaks)
         inner[..., cfg.border : h - cfg.border, cfg.border : wd - cfg.border] = True
         peaks &= inner
+    if valid is not None:
+        peaks &= _as_bchw(valid, "valid").to(device=peaks.device, dtype=torch.bool)
     # Greedy selection, batched: take the best remaining peak, suppress its (2d+1)^2 window, repeat.
     # This also resolves plateaus, where several neighbouring pixels are all local maxima.
     scores = torch.where(peaks, q, torch.full_like(q, -1.0)).view(b, h * wd)
@@ -225,21 +206,35 @@ def decode_grasp_maps(
         scores = scores.masked_fill(near, -1.0)
     idx = torch.stack(picked_idx, dim=1)  # [B, top_k]
     score = torch.stack(picked_score, dim=1)
-    # Angle and opening only at the peaks: cos / sin smoothed before atan2 (no wrap-around), and
-    # openings of at least one pixel (an untrained net predicts negative values; a zero-size
+    ang = _angle_at(c.float(), s.float(), idx, cfg)
+    ang = torch.where(ang >= math.pi / 2, ang - math.pi, ang)  # [-pi/2, pi/2]: pi/2 is -pi/2
+    # Openings of at least one pixel (an untrained net predicts negative values; a zero-size
     # rectangle would lose its angle in any geometric transform).
-    ang = 0.5 * torch.atan2(
-        blurred_at(s.float(), cfg.angle_sigma, idx), blurred_at(c.float(), cfg.angle_sigma, idx)
-    )
-    op = (blurred_at(w.float(), cfg.opening_sigma, idx) * cfg.opening_scale).clamp_min(1.0)
+    op = (blurred_at(w.float(), cfg.opening_sigma, idx, **blur) * cfg.opening_scale).clamp_min(1.0)
     jaw = op * cfg.jaw_ratio if cfg.jaw_rule == "ratio" else torch.full_like(op, cfg.jaw_px)
     rows = torch.stack(((idx % wd).float(), (idx // wd).float(), ang, op, jaw), dim=-1)
-    valid = score > -1.0  # picks past the last real peak are placeholders
-    grasps_out = [rows[i][valid[i]] for i in range(b)]
-    scores_out = [score[i][valid[i]] for i in range(b)]
+    valid_pick = score > -1.0  # picks past the last real peak are placeholders
+    grasps_out = [rows[i][valid_pick[i]] for i in range(b)]
+    scores_out = [score[i][valid_pick[i]] for i in range(b)]
     return grasps_out, scores_out
 
 
-def decode_outputs(outputs: dict[str, Tensor], config: DecodeConfig | None = None):
+def _angle_at(cos: Tensor, sin: Tensor, idx: Tensor, cfg: DecodeConfig) -> Tensor:
+    """The grasp angle (rad) at flat pixel indices ``idx`` ``Tensor[B, K]`` -> ``Tensor[B, K]``.
+
+    "cos_sin": atan2 of the smoothed cos 2θ / sin 2θ (no wrap-around). "angle" (GR-ConvNet):
+    the angle map 0.5 atan2(sin, cos) is computed first and then smoothed itself.
+    """
+    blur = {"edge": cfg.blur_edge, "truncate": cfg.blur_truncate}
+    if cfg.angle_smoothing == "angle":
+        return blurred_at(0.5 * torch.atan2(sin, cos), cfg.angle_sigma, idx, **blur)
+    return 0.5 * torch.atan2(
+        blurred_at(sin, cfg.angle_sigma, idx, **blur), blurred_at(cos, cfg.angle_sigma, idx, **blur)
+    )
+
+
+def decode_outputs(
+    outputs: dict[str, Tensor], config: DecodeConfig | None = None, valid: Tensor | None = None
+):
     """Decode a model output dict with keys "quality", "cos", "sin", "opening"."""
-    return decode_grasp_maps(*(outputs[k] for k in MAP_KEYS), config=config)
+    return decode_grasp_maps(*(outputs[k] for k in MAP_KEYS), config=config, valid=valid)

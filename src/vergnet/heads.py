@@ -53,10 +53,15 @@ class MapsHead:
         return grasp_loss(outputs, batch["maps"], kind=kind, reduction=reduction)
 
     def decode(
-        self, outputs: dict[str, Tensor], size: tuple[int, int], config: DecodeConfig
+        self,
+        outputs: dict[str, Tensor],
+        size: tuple[int, int],
+        config: DecodeConfig,
+        valid: Tensor | None = None,
     ) -> tuple[list[Tensor], list[Tensor]]:
-        """Outputs -> per image ranked grasps ``Tensor[K_i, 5]`` (input px) and scores ``[K_i]``."""
-        return decode_outputs(outputs, config)
+        """Outputs -> per image ranked grasps ``Tensor[K_i, 5]`` (input px) and scores ``[K_i]``;
+        ``valid`` ``Tensor[B, S, S]`` bool: where peaks may lie (None: anywhere)."""
+        return decode_outputs(outputs, config, valid=valid)
 
     def maps(self, outputs: dict[str, Tensor], index: int, opening_scale: float) -> dict:
         """Image ``index``'s maps for pictures: "quality" (raw Q), "angle" (rad), "opening" (px),
@@ -72,11 +77,18 @@ class MapsHead:
         """How exported outputs become grasps, for the export sidecar (``decode``: its dict)."""
         return {
             "quality": "raw Q (trained towards {0, 1}); Gaussian-smoothed by decode.quality_sigma",
-            "angle": "a = 0.5 * atan2(sin, cos) after smoothing cos / sin by decode.angle_sigma",
-            "opening": "opening_px = opening * opening_scale (smoothed by decode.opening_sigma)",
+            "smoothing": "separable Gaussian, radius ceil(decode.blur_truncate * sigma) px, edges "
+            "padded by decode.blur_edge (reflect: mirror without the edge pixel; nearest: repeat it)",
+            "angle": "decode.angle_smoothing cos_sin: a = 0.5 * atan2(sin, cos) after smoothing cos "
+            "/ sin by decode.angle_sigma; angle: 0.5 * atan2(sin, cos) first, then smoothed; "
+            "a = pi/2 is reported as -pi/2",
+            "opening": "opening_px = max(1, opening * opening_scale) (smoothed by "
+            "decode.opening_sigma)",
             "opening_scale": decode["opening_scale"],
             "peaks": "local maxima of smoothed Q over a (2 min_distance + 1)^2 window, Q > "
-            "threshold, greedy best-first with that window suppressed, top_k kept",
+            "threshold, not within decode.border px of the map edge, only on input pixels whose "
+            "frame position lies in the frame, greedy best-first with that window suppressed, "
+            "top_k kept",
             "jaw": "jaw = jaw_ratio * opening (jaw_rule ratio) or jaw_px (jaw_rule fixed)",
             "to_frame": "rectangle corners mapped by the inverse of M (x = cx + (u - (S - 1) / 2) "
             "/ k, lengths / k, angle unchanged: the crop does not rotate)",
@@ -137,8 +149,14 @@ class RegressionHead:
         return regression_loss(pred[keep.to(pred.device)], target.to(pred.device), "mse", reduction)
 
     def decode(
-        self, outputs: dict[str, Tensor], size: tuple[int, int], config: DecodeConfig
+        self,
+        outputs: dict[str, Tensor],
+        size: tuple[int, int],
+        config: DecodeConfig,
+        valid: Tensor | None = None,
     ) -> tuple[list[Tensor], list[Tensor]]:
+        """One grasp per image, score 1 (``valid`` is not used: the robot path drops a regressed
+        grasp whose centre lies outside the frame)."""
         rows = decode_regression(outputs["grasp"], size[0], size[1], config.opening_scale)
         return list(rows), [torch.ones(1, device=rows.device) for _ in range(rows.shape[0])]
 

@@ -1,7 +1,8 @@
 """The predict job (``src/predict.py``): image files in, ``<id>.json`` + ``<id>.png`` out.
 
 Single frames (``rgb=... depth=...``) or a folder of Cornell / Jacquard files (``input_dir=...``,
-read with the dataset readers exactly as evaluation reads them) go through ``GraspDetector``;
+read with the dataset readers exactly as evaluation reads them) go through ``GraspDetector``
+(``backend=torch`` with the checkpoint, or ``backend=onnx`` with its export; ``num_threads``);
 each image gets its grasps as JSON and an overlay (rectangles over the RGB beside the Q map).
 """
 
@@ -13,10 +14,8 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-import torch
-from torch import Tensor
 
-from vergnet.data.preprocess import invert_affine
+from vergnet.frames import invert_affine
 from vergnet.inference import Detections, GraspDetector
 
 log = logging.getLogger(__name__)
@@ -55,21 +54,22 @@ def read_depth_file(path: str | Path, depth_unit: str = "m") -> tuple[np.ndarray
     raise ValueError(f"depth={path}: unsupported depth file type {suffix!r} (tiff, npy or png)")
 
 
-def overlay(rgb: np.ndarray, det: Detections, labels: Tensor | None = None) -> np.ndarray:
+def overlay(rgb: np.ndarray, det: Detections, labels=None) -> np.ndarray:
     """The PNG of one prediction -> uint8 RGB: the frame with the crop window (white), ground truth
     when given (red) and the predicted grasps (green, yellow jaws; the best one thicker), next to
     the quality map warped onto the frame, and the enhanced image when there is one."""
     from vergnet.viz import GREEN, RED, YELLOW, colorize, draw_grasps, image_grid
 
     s = det.input_size - 1
-    window = torch.tensor([[0.0, 0.0], [s, 0.0], [s, s], [0.0, s]], dtype=torch.float64)
+    window = np.array([[0.0, 0.0], [s, 0.0], [s, s], [0.0, s]])
     inv = invert_affine(det.matrix)
-    corners = (window @ inv[:, :2].T + inv[:, 2]).numpy()
+    corners = window @ inv[:, :2].T + inv[:, 2]
+    rows = det.as_array()
 
     def decorate(image):
         canvas = draw_grasps(image, labels, RED, 1) if labels is not None else image
-        canvas = draw_grasps(canvas, det.as_tensor()[1:], GREEN, 1, jaw_color=YELLOW)
-        canvas = draw_grasps(canvas, det.as_tensor()[:1], GREEN, 2, jaw_color=YELLOW)
+        canvas = draw_grasps(canvas, rows[1:], GREEN, 1, jaw_color=YELLOW)
+        canvas = draw_grasps(canvas, rows[:1], GREEN, 2, jaw_color=YELLOW)
         cv2.polylines(canvas, [np.rint(corners).astype(np.int32)], True, (255, 255, 255), 1)
         return canvas
 
@@ -160,7 +160,14 @@ def predict(cfg) -> dict:
     crop = cfg.get("crop")
     if crop is not None and not isinstance(crop, str):
         crop = tuple(crop)
-    detector = GraspDetector.from_checkpoint(cfg.ckpt_path, cfg.get("device", "auto"), decode, crop)
+    detector = GraspDetector.from_checkpoint(
+        cfg.ckpt_path,
+        cfg.get("device", "auto"),
+        decode,
+        crop,
+        num_threads=cfg.get("num_threads"),
+        backend=cfg.get("backend", "auto"),
+    )
     frames, count = _inputs(cfg)
     out = Path(cfg.paths.output_dir)
     out.mkdir(parents=True, exist_ok=True)
