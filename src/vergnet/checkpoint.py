@@ -10,15 +10,15 @@ that it is one of ours, builds the network from ``hyper_parameters["net"]`` by i
 tensor is an error that says which, never a partial load.
 
 Every failure names the file and says what it is and what was expected: a missing file, an empty,
-truncated or foreign file, a bare state dict, a Lightning checkpoint of another LightningModule.
+truncated or foreign file, a whole pickled model, a bare state dict, a Lightning checkpoint of
+another LightningModule, weights that do not fit the network the settings describe
+(tests/test_checkpoint.py holds the table).
 """
 
 from __future__ import annotations
 
 import importlib
 import inspect
-import pickle
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -53,6 +53,10 @@ def resolve_device(name: str | torch.device = "auto") -> torch.device:
     return device
 
 
+def _first_line(err: BaseException) -> str:
+    return str(err).splitlines()[0][:160] if str(err) else type(err).__name__
+
+
 def read_checkpoint(path: str | Path) -> dict:
     """The raw checkpoint dict, with clear errors for files that are not vergnet checkpoints."""
     path = Path(path)
@@ -62,12 +66,17 @@ def read_checkpoint(path: str | Path) -> dict:
         raise CheckpointError(path, "the file is empty (an interrupted save?)")
     try:
         raw = torch.load(path, map_location="cpu", weights_only=False)  # our own files only
-    except (RuntimeError, EOFError, pickle.UnpicklingError, zipfile.BadZipFile, OSError) as err:
-        first = str(err).splitlines()[0][:160] if str(err) else type(err).__name__
+    except (ImportError, AttributeError) as err:  # a pickled object of a class not found here
         raise CheckpointError(
             path,
-            f"cannot be read as a torch checkpoint ({first}); the file is truncated, corrupt or "
-            "not a checkpoint",
+            f"pickles an object whose class cannot be imported here ({_first_line(err)}): a "
+            "whole model saved from other code, not a vergnet training checkpoint",
+        ) from None
+    except Exception as err:  # noqa: BLE001  (corrupt files make the unpickler raise anything)
+        raise CheckpointError(
+            path,
+            f"cannot be read as a torch checkpoint ({_first_line(err)}); the file is truncated, "
+            "corrupt or not a checkpoint",
         ) from None
     if not isinstance(raw, dict):
         raise CheckpointError(
@@ -190,8 +199,12 @@ def load_checkpoint(
     state = network_state(raw["state_dict"])
     problem = state_mismatch(net, state)
     if problem:
+        net_cfg = {k: v for k, v in dict(hp["net"]).items() if k != "_target_"}
         raise CheckpointError(
-            path, f"its weights do not fit the network its settings describe: {problem}"
+            path,
+            f"its weights do not fit the network its settings describe "
+            f"({hp['net']['_target_']}, {net_cfg}): {problem}. The weights come from another "
+            "network (another model or width) than hyper_parameters.net says",
         )
     net.load_state_dict(state, strict=True)
     net.eval().to(resolve_device(device))
