@@ -192,3 +192,99 @@ def test_negative_opening_predictions_are_clamped_to_one_pixel():
         maps["quality"][None], maps["cos"][None], maps["sin"][None], -maps["opening"][None]
     )
     assert grasps[0][0, 3].item() == 1.0 and grasps[0][0, 2].item() == pytest.approx(0.3, abs=1e-3)
+
+
+# --- GR-ConvNet's decoding: border exclusion, angle-map smoothing, skimage's Gaussian ------------
+
+
+def two_peaks(size: int = 40) -> list[torch.Tensor]:
+    """Q = 1.0 at (x 3, y 20) and 0.8 at (x 25, y 20), 0 elsewhere; angle 0, opening 30 px."""
+    q = torch.zeros(1, 1, size, size)
+    q[0, 0, 20, 3], q[0, 0, 20, 25] = 1.0, 0.8
+    ones, zeros = torch.ones_like(q), torch.zeros_like(q)
+    return [q, ones, zeros, ones * 30 / 150]
+
+
+@pytest.mark.parametrize(
+    "border, expected_x",
+    [(0, 3.0), (3, 3.0), (4, 25.0), (10, 25.0), (14, 25.0), (15, None)],
+)
+def test_border_exclusion_changes_the_pick(border, expected_x):
+    # skimage's exclude_border=b drops peaks in the first / last b rows and columns: column 3 is
+    # kept for b <= 3, column 25 of 40 for b <= 40 - 1 - 25 = 14.
+    cfg = DecodeConfig(quality_sigma=0, min_distance=5, threshold=0.5, border=border)
+    grasps, _ = decode_grasp_maps(*two_peaks(), cfg)
+    if expected_x is None:
+        assert grasps[0].shape[0] == 0
+    else:
+        assert grasps[0][0, :2].tolist() == [expected_x, 20.0]
+
+
+def test_grconvnet_angle_map_smoothing_differs_from_cos_sin():
+    # Angle +80 deg left of column 20, -80 deg right of it, 0 on it; Q peaks at (20, 20).
+    # "angle" (GR-ConvNet) averages the angles: by symmetry exactly 0. "cos_sin" averages
+    # cos 2a (w0 * 1 + (1 - w0) cos 160 deg < 0, w0 = the centre tap) and sin 2a (symmetric:
+    # 0), so a = atan2(0, negative) / 2 = +-90 deg: the two rules disagree by 90 degrees.
+    size = 40
+    a = torch.zeros(1, 1, size, size)
+    a[..., :20] = math.radians(80)
+    a[..., 21:] = -math.radians(80)
+    q = torch.zeros(1, 1, size, size)
+    q[0, 0, 20, 20] = 1.0
+    maps = [q, torch.cos(2 * a), torch.sin(2 * a), torch.full_like(q, 0.2)]
+    base = dict(quality_sigma=0, min_distance=5, threshold=0.5)
+    angle = decode_grasp_maps(*maps, DecodeConfig(angle_smoothing="angle", **base))[0][0]
+    cos_sin = decode_grasp_maps(*maps, DecodeConfig(angle_smoothing="cos_sin", **base))[0][0]
+    assert angle[0, 2].item() == pytest.approx(0.0, abs=1e-6)
+    assert abs(cos_sin[0, 2].item()) == pytest.approx(math.pi / 2, abs=1e-5)
+    w0 = 1 / sum(math.exp(-(t**2) / 8) for t in range(-6, 7))  # sigma 2, radius 6
+    assert w0 + (1 - w0) * math.cos(math.radians(160)) < 0  # why cos_sin lands on 90 degrees
+    # Away from the wrap both agree (plain +80 deg everywhere).
+    flat = [q, torch.full_like(q, math.cos(math.radians(160))),
+            torch.full_like(q, math.sin(math.radians(160))), maps[3]]  # fmt: skip
+    for rule in ("angle", "cos_sin"):
+        g = decode_grasp_maps(*flat, DecodeConfig(angle_smoothing=rule, **base))[0][0]
+        assert g[0, 2].item() == pytest.approx(math.radians(80), abs=1e-5)
+
+
+@pytest.mark.parametrize("sigma", [1.0, 2.0])
+def test_blur_edges_match_scipy(sigma):
+    ndimage = pytest.importorskip("scipy.ndimage")
+    x = torch.rand(1, 1, 23, 31, generator=torch.Generator().manual_seed(3), dtype=torch.float64)
+    ref = x[0, 0].numpy()
+    # skimage.filters.gaussian (GR-ConvNet) = scipy with mode "nearest", truncate 4.
+    nearest = gaussian_blur(x, sigma, edge="nearest", truncate=4.0)[0, 0].numpy()
+    want = ndimage.gaussian_filter(ref, sigma, mode="nearest", truncate=4.0)
+    assert abs(nearest - want).max() < 1e-12
+    # Ours: torch's "reflect" is scipy's "mirror"; radius ceil(3 sigma) = scipy's for these sigmas.
+    mirror = gaussian_blur(x, sigma)[0, 0].numpy()
+    want = ndimage.gaussian_filter(ref, sigma, mode="mirror", truncate=3.0)
+    assert abs(mirror - want).max() < 1e-12
+    assert abs(nearest - mirror).max() > 1e-3  # the edge rule matters at the border
+
+
+def test_grconvnet_decode_configs_compose(tmp_path, data_dir):
+    from conftest import compose_config
+
+    for name, distance, threshold in (("grconvnet_2020", 10, 0.02), ("grconvnet", 20, 0.2)):
+        cfg = compose_config("train", [f"decode={name}"], tmp_path, data_dir)
+        d = DecodeConfig(**cfg.decode)
+        assert (d.min_distance, d.threshold, d.border) == (distance, threshold, distance)
+        assert (d.angle_smoothing, d.blur_edge, d.blur_truncate) == ("angle", "nearest", 4.0)
+        assert (d.quality_sigma, d.angle_sigma, d.opening_sigma, d.jaw_ratio) == (2, 2, 1, 0.5)
+    default = DecodeConfig(**compose_config("train", [], tmp_path, data_dir).decode)
+    assert default == DecodeConfig()  # the yaml holds no value of its own
+
+
+def test_decode_config_is_frozen_and_checked():
+    import dataclasses
+
+    cfg = DecodeConfig()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        cfg.top_k = 3
+    assert dataclasses.replace(cfg, top_k=3).top_k == 3 and cfg.top_k == 1
+    for bad, match in (({"angle_smoothing": "sin"}, "angle_smoothing"),
+                       ({"blur_edge": "wrap"}, "blur_edge"), ({"blur_truncate": 0}, "truncate"),
+                       ({"quality_sigma": -1}, "sigma")):  # fmt: skip
+        with pytest.raises(ValueError, match=match):
+            DecodeConfig(**bad)
