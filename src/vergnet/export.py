@@ -16,6 +16,10 @@ pipeline: input layout and channel order, the crop (centre rule, crop size, the 
 formula, warp flags), the normalisation, the output names and shapes, and how maps become grasps
 (``opening_scale``, the decode configuration). Both are checked against eager PyTorch after export
 (``verify``: max absolute difference at batch 1 and 3), and the result goes into the sidecar.
+
+``GraspDetector.from_checkpoint("<file>.onnx")`` (``backend="onnx"``, ``vergnet.onnx_backend``)
+runs an ONNX export with its sidecar on onnxruntime, without torch, and gives the torch backend's
+grasps.
 """
 
 from __future__ import annotations
@@ -186,6 +190,10 @@ def _preprocessing(settings: dict, channels: list[str]) -> dict:
         "rgb": "warped; clipped to [0, 1]; minus its mean (one scalar over all three channels); "
         "channel-first",
         "lowlight": "none at inference: frames are used as the camera delivers them",
+        "valid_pixels": "input pixels whose frame position (inverse of M) lies in [0, W - 1] x "
+        "[0, H - 1]; peaks are picked only there, so every grasp centre lies in the frame",
+        "frame_checks": "refused: a side under 16 px or under half of crop_size, a crop centre "
+        "outside the frame, NaN / inf depth, multi-channel depth (vergnet.frames)",
     }
 
 
