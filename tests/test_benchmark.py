@@ -1,6 +1,6 @@
 """bench/benchmark.py: its helpers against hand-computed values, and one ``--quick`` run whose
-JSON must hold every section with positive numbers and ratios equal to the quotients of their
-parts."""
+JSON must hold every section (the robot's cold start and detect latency included) with positive
+numbers, and targets equal to the quotients of their parts."""
 
 from __future__ import annotations
 
@@ -71,6 +71,32 @@ def test_count_macs_by_hand(bench):
     assert macs == conv + up + 16 * 5
 
 
+def test_cpu_load_starts_and_stops_its_processes(bench):
+    import os
+
+    from bench_timing import cpu_load
+
+    with cpu_load(2) as pids:
+        assert len(pids) == 2
+        for pid in pids:
+            os.kill(pid, 0)  # running (raises if not)
+    for pid in pids:
+        with pytest.raises(ProcessLookupError):
+            os.kill(pid, 0)
+
+
+def test_networks_come_from_the_model_configs(bench):
+    from bench_project import network
+
+    from vergnet.models import GGCNN2, VERGNet
+
+    net = network(["model=vergnet"], 0.5)
+    assert isinstance(net, VERGNet) and net.in_channels == 4
+    assert net.grasp_head[-1].in_channels == 16  # channels = 32 x width (conf/model/vergnet.yaml)
+    depth = network(["model=ggcnn2", "modality=depth"], 1.0)
+    assert isinstance(depth, GGCNN2) and depth.in_channels == 1
+
+
 def test_bad_arguments(bench):
     with pytest.raises(ValueError, match="multiples of 4"):
         bench.parse_args(["--sizes", "66"])
@@ -112,7 +138,9 @@ def test_quick_run_has_every_section(bench, quick):
         "decode_metric",
         "data_loading",
         "data_profile",
+        "robot",
         "ratios",
+        "limits",
         "targets",
     ):
         assert key in data, key
@@ -151,6 +179,23 @@ def test_quick_run_has_every_section(bench, quick):
     assert profile["getitem_ms"] > 0 and profile["functions_ms"] and profile["files_ms"]
     assert all(v > 0 for v in (*profile["functions_ms"].values(), *profile["files_ms"].values()))
 
+    robot = data["robot"]
+    cold = robot["cold_start"]
+    assert set(cold) == {"torch", "onnx"}
+    for r in cold.values():
+        _stats_ok(r["import_load_s"], settings["cold_runs"])
+        assert r["import_load_s"]["median"] == pytest.approx(
+            statistics.median(i + lo for i, lo in zip(r["import_s"]["runs"], r["load_s"]["runs"])),
+            rel=1e-6,
+        )
+    assert cold["torch"]["torch_imported"] and not cold["onnx"]["torch_imported"]
+    assert set(robot["latency_idle"]) == set(robot["latency_loaded"]) >= {"torch", "onnx"}
+    for key in ("latency_idle", "latency_loaded"):
+        for s in robot[key].values():
+            _stats_ok(s, settings["robot_repeats"])
+    assert robot["threads"]["torch"] == robot["threads"]["onnx"] == robot["default_threads"]
+    assert robot["load"]["busy_processes"] == settings["load_procs"]
+
 
 def test_quick_run_ratios_are_quotients_of_their_parts(bench, quick):
     _, data = quick
@@ -158,6 +203,7 @@ def test_quick_run_ratios_are_quotients_of_their_parts(bench, quick):
     size = str(data["settings"]["sizes"][0])
     expected = {f"latency_{size}_b{b}" for b in data["settings"]["batches"]}
     expected |= {"decode_vs_train_main", "loader_vs_train_main"}
+    expected |= {"robot_load_torch", "robot_load_onnx"}
     assert set(ratios) == expected
     for r in ratios.values():
         assert r["numerator"] == bench.lookup(data, r["numerator_path"]) > 0
@@ -184,4 +230,12 @@ def test_quick_run_ratios_are_quotients_of_their_parts(bench, quick):
         decode["denominator"],
         data["train"]["main"]["models"]["vergnet+bfe"]["ms_per_image"]["median"],
     )
-    assert [t["pass"] for t in data["targets"]] == [r["pass"] for r in ratios.values()]
+    load = ratios["robot_load_onnx"]
+    assert load["numerator"] == data["robot"]["latency_loaded"]["onnx"]["median"]
+    assert load["denominator"] == data["robot"]["latency_idle"]["onnx"]["median"]
+    (cold,) = data["limits"].values()
+    assert cold["value"] == bench.lookup(data, cold["path"])
+    assert cold["value"] == data["robot"]["cold_start"]["torch"]["import_load_s"]["median"]
+    assert cold["pass"] == (cold["value"] <= 2.0)
+    every = [*ratios.values(), *data["limits"].values()]
+    assert [t["pass"] for t in data["targets"]] == [r["pass"] for r in every]

@@ -1,0 +1,145 @@
+"""The benchmark's robot section: cold start and ``detect`` latency, idle and beside a CPU load,
+for the torch and the ONNX Runtime backends of ``vergnet.inference.GraspDetector``.
+
+The checkpoint is the default training job's after one step (``bench_project.default_checkpoint``)
+and its ONNX export (``vergnet.export.export_checkpoint``); the frame is a synthetic test image.
+
+- Cold start: a fresh interpreter per run (``--cold-runs``, torch and ONNX alternating) times
+  ``import vergnet.inference`` + ``GraspDetector.from_checkpoint`` (and, separately, the first
+  ``detect``); the ONNX runs have ``sys.modules["torch"] = None``, so they prove that path never
+  imports torch. The process's whole wall time (interpreter start included) is kept too. The
+  file cache is warm after the first run: the "first" entry is the coldest.
+- Latency: ms per ``detect`` (one frame, top-1), interleaved, first idle, then with
+  ``--load-procs`` busy processes started beside it: the default thread count
+  (``vergnet.threads``) and, for torch, "all cores" (PyTorch's own default) to show what
+  oversubscription costs.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from bench_project import datamodule, default_checkpoint
+from bench_timing import REPO, cpu_load, interleaved, load_average, summarize
+
+from vergnet.threads import available_cores, default_threads
+
+COLD_SCRIPT = """
+import json, sys, time
+start = time.perf_counter()
+if {no_torch}:
+    sys.modules["torch"] = None  # any import of torch fails: this path must not need it
+from vergnet.inference import GraspDetector
+imported = time.perf_counter()
+detector = GraspDetector.from_checkpoint({path!r}, device="cpu")
+loaded = time.perf_counter()
+import numpy as np
+detector.detect(np.zeros((240, 320, 3), np.uint8), np.full((240, 320), 0.7, np.float32))
+first = time.perf_counter()
+print(json.dumps({{"import_s": imported - start, "load_s": loaded - imported,
+                   "import_load_s": loaded - start, "first_detect_s": first - loaded,
+                   "modules": len(sys.modules), "torch_imported": "torch" in sys.modules
+                   and sys.modules["torch"] is not None}}))
+"""
+
+
+def cold_start(paths: dict[str, Path], runs: int) -> dict:
+    """{backend: {"import_load_s", "import_s", "load_s", "first_detect_s", "process_s": stats,
+    "first": the first run's import_load_s, "torch_imported": bool}} over ``runs`` fresh
+    interpreters per backend, alternating."""
+    env = {**os.environ, "PYTHONPATH": str(REPO / "src")}  # this checkout's sources
+    raw: dict = {name: [] for name in paths}
+    for _ in range(runs):
+        for name, path in paths.items():
+            script = COLD_SCRIPT.format(no_torch=name == "onnx", path=str(path))
+            start = time.perf_counter()
+            done = subprocess.run(
+                [sys.executable, "-c", script], capture_output=True, text=True, env=env, timeout=300
+            )
+            wall = time.perf_counter() - start
+            if done.returncode:
+                raise RuntimeError(f"cold start ({name}) failed:\n{done.stderr[-2000:]}")
+            row = json.loads(done.stdout.strip().splitlines()[-1])
+            raw[name].append({**row, "process_s": wall})
+    out = {}
+    for name, rows in raw.items():
+        keys = ("import_load_s", "import_s", "load_s", "first_detect_s", "process_s")
+        out[name] = {k: summarize([r[k] for r in rows]) for k in keys}
+        out[name]["first"] = rows[0]["import_load_s"]
+        out[name]["torch_imported"] = any(r["torch_imported"] for r in rows)
+        out[name]["modules"] = rows[0]["modules"]
+    return out
+
+
+def robot_frame(args, size: int) -> tuple[np.ndarray, np.ndarray]:
+    """The first synthetic test image: uint8 RGB (as a camera gives it) and depth in metres."""
+    from vergnet.data.cornell import load_cornell
+
+    dm = datamodule(args, size, 0)
+    sample = load_cornell(dm.dataset("test").records[0])
+    return np.rint(sample.rgb * 255).astype(np.uint8), sample.depth
+
+
+def detect_latency(detectors: dict, frame, warmup: int, repeats: int) -> dict:
+    """{variant: ms per detect call stats}, interleaved."""
+    rgb, depth = frame
+    fns = {name: (lambda d=d: d.detect(rgb, depth)) for name, d in detectors.items()}
+    times = interleaved(fns, warmup, repeats, sync=lambda: None)
+    return {name: summarize([1000 * t for t in ts]) for name, ts in times.items()}
+
+
+def robot_section(args, device: torch.device, progress) -> dict:
+    """Cold start and detect latency (idle, then beside ``args.load_procs`` busy processes)."""
+    from vergnet.export import export_checkpoint
+    from vergnet.inference import GraspDetector
+
+    threads_before = torch.get_num_threads()
+    with tempfile.TemporaryDirectory(prefix="vergnet-bench-") as tmp:
+        progress("robot: training the default job's checkpoint for one step")
+        ckpt = default_checkpoint(args, Path(tmp) / "run")
+        onnx_path = Path(export_checkpoint(ckpt, "onnx", verify=False)["path"])
+        file_mb = {"ckpt": ckpt.stat().st_size / 1e6, "onnx": onnx_path.stat().st_size / 1e6}
+        progress(f"robot: cold start, {args.cold_runs} fresh interpreters per backend")
+        cold = cold_start({"torch": ckpt, "onnx": onnx_path}, args.cold_runs)
+        cores, default = available_cores(), default_threads()
+        detectors = {
+            "torch": GraspDetector.from_checkpoint(ckpt, device=str(device)),
+            "onnx": GraspDetector.from_checkpoint(onnx_path, backend="onnx"),
+        }
+        if cores > default:
+            detectors[f"torch-{cores}t"] = GraspDetector.from_checkpoint(
+                ckpt, device=str(device), num_threads=cores
+            )
+        settings = detectors["torch"].settings()
+        frame = robot_frame(args, settings["input_size"])
+        progress("robot: detect latency, idle")
+        idle = detect_latency(detectors, frame, args.warmup, args.robot_repeats)
+        progress(f"robot: detect latency beside {args.load_procs} busy processes")
+        with cpu_load(args.load_procs):
+            load_during = load_average()
+            loaded = detect_latency(detectors, frame, args.warmup, args.robot_repeats)
+    torch.set_num_threads(threads_before)  # the detectors set their own counts
+    return {
+        "checkpoint": {
+            "model": settings["model"],
+            "input_size": settings["input_size"],
+            "crop_size": settings["crop_size"],
+            "file_mb": file_mb,
+        },
+        "frame": list(frame[1].shape),
+        "threads": {name: d.num_threads for name, d in detectors.items()},
+        "default_threads": default,
+        "cores": cores,
+        "cold_start": cold,
+        "latency_idle": idle,
+        "latency_loaded": loaded,
+        "load": {"busy_processes": args.load_procs, "loadavg_during": load_during},
+    }
