@@ -430,3 +430,35 @@ def test_predict_jacquard_folder_with_mask_center(tiny, tmp_path, data_dir):
     ys, xs = np.nonzero(mask)  # the crop is centred on the object mask the folder ships
     assert result["crop_mode"] == "mask_center"
     assert result["crop_center"] == pytest.approx([xs.mean(), ys.mean()], abs=1e-6)
+
+
+def test_predict_with_the_onnx_backend_gives_the_torch_grasps(tiny, tmp_path, data_dir):
+    pytest.importorskip("onnxruntime", reason="onnxruntime not installed (pip install '.[export]')")
+    from vergnet.export import export_checkpoint
+
+    ckpt = tmp_path / "model.ckpt"
+    ckpt.write_bytes(tiny.ckpt.read_bytes())
+    export_checkpoint(ckpt, "onnx", verify=False)  # model.onnx + model.onnx.json beside it
+    sample = tiny.samples[2]
+    cv2.imwrite(str(tmp_path / "frame.png"), cv2.cvtColor(as_uint8(sample.rgb), cv2.COLOR_RGB2BGR))
+    np.save(tmp_path / "depth.npy", sample.depth)
+    records = {}
+    for backend in ("torch", "onnx"):
+        out = tmp_path / backend
+        cfg = compose_config(
+            "predict",
+            [f"ckpt_path={ckpt}", f"rgb={tmp_path / 'frame.png'}", f"depth={tmp_path / 'depth.npy'}",
+             f"backend={backend}", "num_threads=1", "top_k=2", "decode.threshold=-1000"],
+            out, data_dir,
+        )  # fmt: skip
+        predict(cfg)
+        records[backend] = json.loads((out / "frame.json").read_text())
+    t, o = records["torch"], records["onnx"]
+    assert (t["settings"]["backend"], o["settings"]["backend"]) == ("torch", "onnx")
+    assert o["settings"]["num_threads"] == 1 and o["settings"]["onnx"].endswith("model.onnx")
+    assert len(t["grasps"]) == len(o["grasps"]) == 2  # the tiny net's peaks differ by 4e-5
+    for a, b in zip(t["grasps"], o["grasps"]):
+        assert [a[k] for k in ("x", "y", "angle")] == pytest.approx(
+            [b[k] for k in ("x", "y", "angle")], abs=1e-5
+        )
+        assert [a["opening"], a["jaw"]] == pytest.approx([b["opening"], b["jaw"]], abs=1e-3)
