@@ -100,7 +100,7 @@ def compute_ratios(results: dict, args) -> dict:
     if robot:
         procs = robot["load"]["busy_processes"]
         for backend in ("torch", "onnx"):
-            ratios[f"robot_load_{backend}"] = ratio(
+            r = ratio(
                 results,
                 ["robot", "latency_loaded", backend, "median"],
                 ["robot", "latency_idle", backend, "median"],
@@ -109,6 +109,8 @@ def compute_ratios(results: dict, args) -> dict:
                 f"detect beside {procs} busy processes / idle, {backend}, "
                 f"{robot['threads'][backend]} thread(s)",
             )
+            r["paired_median"] = robot["latency_paired_ratio"][backend]
+            ratios[f"robot_load_{backend}"] = r
     return ratios
 
 
@@ -261,15 +263,16 @@ def robot_tables(robot: dict) -> list[str]:
         loaded = robot["latency_loaded"][name]
         rows.append(
             [name, str(robot["threads"][name]), fmt(idle), fmt(loaded),
-             f"{loaded['median'] / idle['median']:.2f}x"]
+             f"{loaded['median'] / idle['median']:.2f}x",
+             f"{robot['latency_paired_ratio'][name]:.2f}x"]
         )  # fmt: skip
     load = robot["load"]
     lines.append(
         table(
             f"Robot detect latency, ms per call ({robot['frame'][0]}x{robot['frame'][1]} frame, "
-            f"top-1), idle and beside {load['busy_processes']} busy processes (load avg "
-            f"{(load['loadavg_during'] or ['?'])[0]})",
-            ["backend", "threads", "idle", "loaded", "loaded/idle"],
+            f"top-1), idle and beside {load['busy_processes']} busy processes, alternating "
+            f"(load avg before {(load['loadavg_before'] or ['?'])[0]:.1f})",
+            ["backend", "threads", "idle", "loaded", "loaded/idle", "paired"],
             rows,
         )
     )

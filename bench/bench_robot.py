@@ -9,16 +9,17 @@ and its ONNX export (``vergnet.export.export_checkpoint``); the frame is a synth
   ``detect``); the ONNX runs have ``sys.modules["torch"] = None``, so they prove that path never
   imports torch. The process's whole wall time (interpreter start included) is kept too. The
   file cache is warm after the first run: the "first" entry is the coldest.
-- Latency: ms per ``detect`` (one frame, top-1), interleaved, first idle, then with
-  ``--load-procs`` busy processes started beside it: the default thread count
-  (``vergnet.threads``) and, for torch, "all cores" (PyTorch's own default) to show what
-  oversubscription costs.
+- Latency: ms per ``detect`` (one frame, top-1), each round once idle and once with
+  ``--load-procs`` busy processes running beside it (paused with SIGSTOP in the idle half, so
+  both halves see the same background), for the default thread count (``vergnet.threads``) and,
+  for torch, "all cores" (PyTorch's own default) to show what oversubscription costs.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -28,7 +29,7 @@ from pathlib import Path
 import numpy as np
 import torch
 from bench_project import datamodule, default_checkpoint
-from bench_timing import REPO, cpu_load, interleaved, load_average, summarize
+from bench_timing import REPO, cpu_load, load_average, summarize
 
 from vergnet.threads import available_cores, default_threads
 
@@ -88,12 +89,32 @@ def robot_frame(args, size: int) -> tuple[np.ndarray, np.ndarray]:
     return np.rint(sample.rgb * 255).astype(np.uint8), sample.depth
 
 
-def detect_latency(detectors: dict, frame, warmup: int, repeats: int) -> dict:
-    """{variant: ms per detect call stats}, interleaved."""
+def detect_latency(detectors: dict, frame, warmup: int, repeats: int, load) -> dict:
+    """{"idle" | "loaded": {variant: ms per detect call stats}}: each round runs every detector
+    once with the busy processes paused and once with them running (which first alternates),
+    so both states see the same background; the order of the detectors rotates by round."""
     rgb, depth = frame
-    fns = {name: (lambda d=d: d.detect(rgb, depth)) for name, d in detectors.items()}
-    times = interleaved(fns, warmup, repeats, sync=lambda: None)
-    return {name: summarize([1000 * t for t in ts]) for name, ts in times.items()}
+    names = list(detectors)
+    load.off()
+    for _ in range(warmup):
+        for name in names:
+            detectors[name].detect(rgb, depth)
+    times: dict = {state: {name: [] for name in names} for state in ("idle", "loaded")}
+    for r in range(repeats):
+        for state in ("idle", "loaded") if r % 2 == 0 else ("loaded", "idle"):
+            load.on() if state == "loaded" else load.off()
+            k = r % len(names)
+            for name in names[k:] + names[:k]:
+                start = time.perf_counter()
+                detectors[name].detect(rgb, depth)
+                times[state][name].append(1000 * (time.perf_counter() - start))
+    load.off()
+    out = {state: {n: summarize(ts) for n, ts in by.items()} for state, by in times.items()}
+    out["paired"] = {  # loaded / idle of the same round: the least noisy view
+        n: statistics.median(a / b for a, b in zip(times["loaded"][n], times["idle"][n]))
+        for n in names
+    }
+    return out
 
 
 def robot_section(args, device: torch.device, progress) -> dict:
@@ -120,12 +141,11 @@ def robot_section(args, device: torch.device, progress) -> dict:
             )
         settings = detectors["torch"].settings()
         frame = robot_frame(args, settings["input_size"])
-        progress("robot: detect latency, idle")
-        idle = detect_latency(detectors, frame, args.warmup, args.robot_repeats)
-        progress(f"robot: detect latency beside {args.load_procs} busy processes")
-        with cpu_load(args.load_procs):
+        progress(f"robot: detect latency, idle and beside {args.load_procs} busy processes")
+        load_before = load_average()
+        with cpu_load(args.load_procs) as load:
+            latency = detect_latency(detectors, frame, args.warmup, args.robot_repeats, load)
             load_during = load_average()
-            loaded = detect_latency(detectors, frame, args.warmup, args.robot_repeats)
     torch.set_num_threads(threads_before)  # the detectors set their own counts
     return {
         "checkpoint": {
@@ -139,7 +159,12 @@ def robot_section(args, device: torch.device, progress) -> dict:
         "default_threads": default,
         "cores": cores,
         "cold_start": cold,
-        "latency_idle": idle,
-        "latency_loaded": loaded,
-        "load": {"busy_processes": args.load_procs, "loadavg_during": load_during},
+        "latency_idle": latency["idle"],
+        "latency_loaded": latency["loaded"],
+        "latency_paired_ratio": latency["paired"],
+        "load": {
+            "busy_processes": args.load_procs,
+            "loadavg_before": load_before,
+            "loadavg_end": load_during,
+        },
     }

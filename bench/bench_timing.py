@@ -2,8 +2,8 @@
 
 ``interleaved`` runs every configuration once per round, in an order rotated by one each round,
 so that a burst of background load hits them all alike; ``summarize`` gives the median and the
-inter-quartile range. ``cpu_load(n)`` starts n busy processes (and stops them, by their pids) for
-the "under load" measurements.
+inter-quartile range. ``cpu_load(n)`` starts n busy processes that can be paused and resumed, so
+that "idle" and "under load" rounds alternate too (and stops them, by their pids, at the end).
 """
 
 from __future__ import annotations
@@ -11,6 +11,7 @@ from __future__ import annotations
 import datetime
 import os
 import platform
+import signal
 import statistics
 import subprocess
 import sys
@@ -67,19 +68,39 @@ def interleaved(
     return times
 
 
+class CpuLoad:
+    """Busy processes beside the benchmark that can be paused and resumed: ``on()`` lets them
+    run (SIGCONT), ``off()`` stops them (SIGSTOP), so loaded and idle rounds can alternate."""
+
+    def __init__(self, procs: list[subprocess.Popen]):
+        self.procs = procs
+        self.pids = [p.pid for p in procs]
+
+    def _signal(self, sig: int) -> None:
+        for pid in self.pids:
+            os.kill(pid, sig)
+        time.sleep(0.05)  # let the scheduler see the change
+
+    def on(self) -> None:
+        self._signal(signal.SIGCONT)
+
+    def off(self) -> None:
+        self._signal(signal.SIGSTOP)
+
+
 @contextmanager
-def cpu_load(processes: int) -> Iterator[list[int]]:
-    """``processes`` busy Python processes (a spinning loop each) while the block runs; yields
-    their pids and stops exactly those processes afterwards."""
+def cpu_load(processes: int) -> Iterator[CpuLoad]:
+    """``processes`` busy Python processes (a spinning loop each), running, while the block runs;
+    stops exactly those processes (by their pids) afterwards."""
     procs = [
         subprocess.Popen([sys.executable, "-c", "while True:\n    pass"]) for _ in range(processes)
     ]
     try:
-        time.sleep(1.0)  # let the scheduler see them
-        yield [p.pid for p in procs]
+        time.sleep(1.0)  # started and spinning
+        yield CpuLoad(procs)
     finally:
         for p in procs:
-            p.kill()
+            p.kill()  # SIGKILL also ends a stopped process
         for p in procs:
             p.wait(timeout=10)
 

@@ -76,10 +76,19 @@ def test_cpu_load_starts_and_stops_its_processes(bench):
 
     from bench_timing import cpu_load
 
-    with cpu_load(2) as pids:
+    if not Path("/proc/self/stat").is_file():
+        pytest.skip("needs /proc to read process states")
+    with cpu_load(2) as load:
+        pids = load.pids
         assert len(pids) == 2
         for pid in pids:
             os.kill(pid, 0)  # running (raises if not)
+        load.off()
+        for pid in pids:  # stopped: state "T" in /proc/<pid>/stat
+            assert open(f"/proc/{pid}/stat").read().split(")")[1].split()[0] == "T"
+        load.on()
+        for pid in pids:
+            assert open(f"/proc/{pid}/stat").read().split(")")[1].split()[0] in "RS"
     for pid in pids:
         with pytest.raises(ProcessLookupError):
             os.kill(pid, 0)
@@ -195,6 +204,8 @@ def test_quick_run_has_every_section(bench, quick):
             _stats_ok(s, settings["robot_repeats"])
     assert robot["threads"]["torch"] == robot["threads"]["onnx"] == robot["default_threads"]
     assert robot["load"]["busy_processes"] == settings["load_procs"]
+    assert set(robot["latency_paired_ratio"]) == set(robot["latency_idle"])
+    assert all(v > 0 for v in robot["latency_paired_ratio"].values())
 
 
 def test_quick_run_ratios_are_quotients_of_their_parts(bench, quick):
