@@ -55,8 +55,9 @@ def limit(results: dict, path: list[str], op: str, threshold: float, label: str)
 
 
 def compute_ratios(results: dict, args) -> dict:
+    """Every target whose parts were measured (``--sections`` may leave some out)."""
     ratios = {}
-    for size, by_batch in results["inference"].items():
+    for size, by_batch in results.get("inference", {}).items():
         for batch in by_batch:
             base = ["inference", size, batch]
             r = ratio(
@@ -72,7 +73,7 @@ def compute_ratios(results: dict, args) -> dict:
             # Same round, same background load: the quotient per round is the least noisy view.
             r["paired_median"] = statistics.median(v / g for v, g in zip(runs_v, runs_g))
             ratios[f"latency_{size}_b{batch}"] = r
-    for scale, entry in results["train"].items():
+    for scale, entry in results.get("train", {}).items():
         ratios[f"decode_vs_train_{scale}"] = ratio(
             results,
             ["decode_metric", scale, "ms_per_image", "median"],
@@ -83,9 +84,9 @@ def compute_ratios(results: dict, args) -> dict:
             f"width {entry['width']:g}",
         )
     most = str(max(args.workers))
-    for scale, entry in results["train"].items():
+    for scale, entry in results.get("train", {}).items():
         size = str(entry["size"])
-        if size not in results["data_loading"] or max(args.workers) == 0:
+        if size not in results.get("data_loading", {}) or max(args.workers) == 0:
             continue
         ratios[f"loader_vs_train_{scale}"] = ratio(
             results,
@@ -167,7 +168,7 @@ def header(results: dict) -> list[str]:
 
 def model_tables(results: dict) -> list[str]:
     lines = []
-    for size, rows in results["complexity"].items():
+    for size, rows in results.get("complexity", {}).items():
         lines.append(
             table(
                 f"Complexity at {size} x {size} (per image; MACs = FLOPs / 2)",
@@ -175,7 +176,7 @@ def model_tables(results: dict) -> list[str]:
                 [[v, f"{r['parameters']:,}", f"{r['gmacs']:.3f}"] for v, r in rows.items()],
             )
         )
-    for size, by_batch in results["inference"].items():
+    for size, by_batch in results.get("inference", {}).items():
         batches = list(by_batch)
         rows = [[v] + [fmt(by_batch[b][v]) for b in batches] for v in by_batch[batches[0]]]
         lines.append(
@@ -186,7 +187,7 @@ def model_tables(results: dict) -> list[str]:
                 rows,
             )
         )
-    for scale, entry in results["train"].items():
+    for scale, entry in results.get("train", {}).items():
         rows = [
             [v, fmt(r["ms_per_image"], 1), f"{r['images_per_s']:.2f}"]
             for v, r in entry["models"].items()
@@ -206,6 +207,8 @@ def model_tables(results: dict) -> list[str]:
 
 
 def data_tables(results: dict) -> list[str]:
+    if "data_loading" not in results:
+        return []
     rows = []
     for size, by_workers in results["data_loading"].items():
         for w, r in by_workers.items():

@@ -70,22 +70,29 @@ def interleaved(
 
 class CpuLoad:
     """Busy processes beside the benchmark that can be paused and resumed: ``on()`` lets them
-    run (SIGCONT), ``off()`` stops them (SIGSTOP), so loaded and idle rounds can alternate."""
+    run (SIGCONT), ``off()`` stops them (SIGSTOP), so loaded and idle rounds can alternate.
+    Each call returns once every process has changed state (``waitpid``)."""
 
     def __init__(self, procs: list[subprocess.Popen]):
         self.procs = procs
         self.pids = [p.pid for p in procs]
-
-    def _signal(self, sig: int) -> None:
-        for pid in self.pids:
-            os.kill(pid, sig)
-        time.sleep(0.05)  # let the scheduler see the change
+        self.running = True
 
     def on(self) -> None:
-        self._signal(signal.SIGCONT)
+        if not self.running:
+            for pid in self.pids:
+                os.kill(pid, signal.SIGCONT)
+            for pid in self.pids:
+                os.waitpid(pid, os.WCONTINUED)
+            self.running = True
 
     def off(self) -> None:
-        self._signal(signal.SIGSTOP)
+        if self.running:
+            for pid in self.pids:
+                os.kill(pid, signal.SIGSTOP)
+            for pid in self.pids:
+                os.waitpid(pid, os.WUNTRACED)
+            self.running = False
 
 
 @contextmanager

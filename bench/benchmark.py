@@ -57,6 +57,7 @@ from bench_timing import REPO, interleaved, load_average, machine_info, summariz
 from vergnet.checkpoint import resolve_device  # noqa: E402
 from vergnet.threads import available_cores  # noqa: E402
 
+SECTIONS = ("complexity", "inference", "train", "loading", "robot")
 __all__ = ["INFER", "TRAIN", "count_macs", "interleaved", "lookup", "main", "parse_args"]
 __all__ += ["resolve_device", "summarize"]
 
@@ -103,6 +104,13 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--load-batches", type=int, default=None, help="batches per loader run")
     p.add_argument("--load-repeats", type=int, default=None, help="timed loader rounds")
     p.add_argument("--profile-samples", type=int, default=None, help="samples to profile")
+    p.add_argument(
+        "--sections",
+        nargs="+",
+        choices=SECTIONS,
+        default=list(SECTIONS),
+        help="sections to run (targets whose parts were not measured are left out)",
+    )
     p.add_argument("--no-robot", dest="robot", action="store_false", help="skip the robot section")
     p.add_argument("--cold-runs", type=int, default=None, help="fresh interpreters per backend")
     p.add_argument("--robot-repeats", type=int, default=None, help="timed detect rounds")
@@ -153,24 +161,31 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 def run_sections(args, device: torch.device, results: dict, progress) -> None:
     """Fill ``results`` section by section (so a failure keeps what was measured)."""
-    progress("complexity")
-    results["complexity"] = complexity_section(args.sizes, args.width, device)
-    progress("inference")
-    results["inference"] = inference_section(
-        args.sizes, args.batches, args.width, device, args.warmup, args.repeats
-    )
-    scales = {"main": (args.sizes[0], args.width)}
-    if args.train_size:
-        scales["cpu_default"] = (args.train_size, args.train_width)
-    results["train"] = {}
-    for scale, (size, width) in scales.items():
-        progress(f"training + decoding ({scale}: {size} px, width {width:g})")
-        results["train"][scale] = train_section(args, size, width, device, 1, args.train_repeats)
-    results["decode_metric"] = {k: v.pop("decode_metric") for k, v in results["train"].items()}
-    progress("data loading (first use generates the synthetic dataset)")
-    results["data_loading"] = loading_section(args, args.load_sizes, args.workers)
-    results["data_profile"] = profile_stages(args, args.load_sizes[0], args.profile_samples)
-    if args.robot:
+    chosen = set(args.sections) - (set() if args.robot else {"robot"})
+    if "complexity" in chosen:
+        progress("complexity")
+        results["complexity"] = complexity_section(args.sizes, args.width, device)
+    if "inference" in chosen:
+        progress("inference")
+        results["inference"] = inference_section(
+            args.sizes, args.batches, args.width, device, args.warmup, args.repeats
+        )
+    if "train" in chosen:
+        scales = {"main": (args.sizes[0], args.width)}
+        if args.train_size:
+            scales["cpu_default"] = (args.train_size, args.train_width)
+        results["train"] = {}
+        for scale, (size, width) in scales.items():
+            progress(f"training + decoding ({scale}: {size} px, width {width:g})")
+            results["train"][scale] = train_section(
+                args, size, width, device, 1, args.train_repeats
+            )
+        results["decode_metric"] = {k: v.pop("decode_metric") for k, v in results["train"].items()}
+    if "loading" in chosen:
+        progress("data loading (first use generates the synthetic dataset)")
+        results["data_loading"] = loading_section(args, args.load_sizes, args.workers)
+        results["data_profile"] = profile_stages(args, args.load_sizes[0], args.profile_samples)
+    if "robot" in chosen:
         results["robot"] = robot_section(args, device, progress)
     results["ratios"] = compute_ratios(results, args)
     results["limits"] = compute_limits(results)

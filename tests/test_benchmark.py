@@ -106,6 +106,16 @@ def test_networks_come_from_the_model_configs(bench):
     assert isinstance(depth, GGCNN2) and depth.in_channels == 1
 
 
+def test_sections_leave_out_the_targets_they_do_not_measure(bench):
+    from bench_report import compute_limits, compute_ratios
+
+    args = bench.parse_args(["--quick", "--sections", "robot"])
+    assert args.sections == ["robot"]
+    assert compute_ratios({}, args) == {} and compute_limits({}) == {}
+    with pytest.raises(SystemExit):
+        bench.parse_args(["--sections", "gpu"])
+
+
 def test_bad_arguments(bench):
     with pytest.raises(ValueError, match="multiples of 4"):
         bench.parse_args(["--sizes", "66"])
