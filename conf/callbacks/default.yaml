@@ -4,9 +4,15 @@ model_checkpoint:
   filename: "epoch_{epoch:03d}"
   monitor: val/grasp_acc
   mode: max
-  save_last: true
+  save_last: false            # last.ckpt is last_checkpoint's (below): Lightning's lags behind
   save_top_k: 1
   auto_insert_metric_name: false
+last_checkpoint:
+  _target_: vergnet.runs.LastCheckpoint   # last.ckpt = the latest weights, every epoch end + final
+  dirpath: ${paths.output_dir}/checkpoints
+  every_n_train_steps: null   # also every N steps (long GPU epochs)
+epoch_summary:
+  _target_: vergnet.runs.EpochSummary     # one log line per epoch (files, CI: no progress bar)
 lr_monitor:
   _target_: lightning.pytorch.callbacks.LearningRateMonitor
   logging_interval: step

@@ -7,3 +7,6 @@ sweep:
   subdir: ${hydra.job.num}
 job:
   chdir: false
+callbacks:
+  run_dir_guard:
+    _target_: vergnet.runs.RunDirGuard   # a non-empty run dir is refused (resume or overwrite=true)

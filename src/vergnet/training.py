@@ -1,7 +1,10 @@
 """``train(cfg)``: everything ``python src/train.py`` does, as a function (lightning-hydra-template).
 
-Seed, instantiate data, model, callbacks, loggers and trainer from the composed config; fit; test
-the best checkpoint; return the logged metrics so sweepers can read ``optimized_metric``.
+Check the config, seed, instantiate data, model, callbacks, loggers and trainer; fit (resuming
+from ``ckpt_path`` or fine-tuning from ``init_from``); then ``trainer.test`` of the best checkpoint
+with the evaluation writer (metrics.json, per_image.csv, panels); return the logged metrics so
+sweepers can read ``optimized_metric``. Data generation happens in ``prepare_data``, which
+Lightning runs on one process only; every process of a DDP run takes the same path to the end.
 """
 
 from __future__ import annotations
@@ -13,14 +16,30 @@ from pathlib import Path
 
 import hydra
 import lightning as L
-import torch
 from lightning.pytorch.utilities import rank_zero_info, rank_zero_only
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig, OmegaConf, open_dict
 
-from vergnet.evaluation import evaluate_module
+from vergnet.checkpoint import network_state, read_checkpoint, settings_difference, state_mismatch
+from vergnet.configs import check_overrides
+from vergnet.evaluation import EvaluationWriter, selection_of, test_model
+from vergnet.io import atomic_write_text
 from vergnet.module import GraspModule
+from vergnet.runs import LastCheckpoint, route_lightning_logs
 
 log = logging.getLogger(__name__)
+
+# Command-line keys that choose the network or its input: with init_from they must agree with the
+# checkpoint (the checkpoint's values are taken otherwise).
+MODEL_KEYS = ("model", "width", "modality", "data.modality", "data.input_size")
+
+
+def command_line_overrides() -> list[str]:
+    """The task overrides of the running Hydra job ([] outside Hydra, e.g. in tests)."""
+    from hydra.core.hydra_config import HydraConfig
+
+    if not HydraConfig.initialized():
+        return []
+    return list(HydraConfig.get().overrides.task)
 
 
 def instantiate_group(cfg: DictConfig | None) -> list:
@@ -28,6 +47,89 @@ def instantiate_group(cfg: DictConfig | None) -> list:
     if not cfg:
         return []
     return [hydra.utils.instantiate(node) for node in cfg.values() if node and "_target_" in node]
+
+
+# --------------------------------------------------------------------------------------------
+# Starting from a checkpoint: fine-tuning (init_from) and resuming (ckpt_path)
+
+
+def adopt_init_settings(cfg: DictConfig, overrides: list[str]) -> None:
+    """``init_from``: take the network and its input settings from the checkpoint, in place.
+
+    When the command line names one of them explicitly (``model=``, ``width=``, ``modality=``,
+    ``data.input_size=``) with a value the checkpoint does not have, refuse in one line.
+    """
+    raw = read_checkpoint(cfg.init_from)
+    hp, data = raw["hyper_parameters"], raw.get("datamodule_hyper_parameters") or {}
+    ckpt = {"model.net": dict(hp["net"]), "model.name": hp.get("model_name")}
+    ckpt.update({f"data.{k}": data[k] for k in ("modality", "input_size") if k in data})
+    here = {
+        "model.net": OmegaConf.to_container(cfg.model.net, resolve=True),
+        "model.name": cfg.model.name,
+        "data.modality": cfg.data.modality,
+        "data.input_size": cfg.data.input_size,
+    }
+    keys = [o.split("=", 1)[0].lstrip("+~") for o in overrides]
+    explicit = any(k == m or k.startswith(m + ".") for k in keys for m in MODEL_KEYS)
+    differ = [k for k in ckpt if k in here and ckpt[k] != here[k]]
+    if differ and explicit and cfg.get("init_strict", True):
+        lines = []
+        for k in differ:
+            if k == "model.net":
+                lines += settings_difference(ckpt[k], here[k])
+            else:
+                lines.append(f"{k}: {ckpt[k]!r} vs {here[k]!r}")
+        raise ValueError(
+            f"init_from={cfg.init_from}: the checkpoint's network differs from the one asked for "
+            f"(checkpoint vs command line: {'; '.join(lines)}); drop those overrides to fine-tune "
+            "the checkpoint's network, or pass init_strict=false for a partial load"
+        )
+    if differ and not explicit:
+        with open_dict(cfg):
+            cfg.model.net = ckpt["model.net"]
+            cfg.model.name = ckpt["model.name"]
+            for k in ("modality", "input_size"):
+                if f"data.{k}" in ckpt:
+                    cfg.data[k] = ckpt[f"data.{k}"]
+        rank_zero_info(f"init_from: network and input settings from the checkpoint ({differ})")
+
+
+def load_init_weights(module: GraspModule, path: str, strict: bool = True) -> int:
+    """Copy ``path``'s network weights into ``module``; returns how many tensors were loaded.
+
+    Strict: any missing, unexpected or mis-sized tensor is an error listing them. Not strict:
+    the tensors whose name and shape match are loaded, and their number is reported.
+    """
+    raw = read_checkpoint(path)
+    state = network_state(raw["state_dict"])
+    problem = state_mismatch(module.net, state)
+    if problem and strict:
+        raise ValueError(
+            f"init_from={path}: the weights do not fit the network: {problem} "
+            "(init_strict=false loads the tensors that match)"
+        )
+    own = module.net.state_dict()
+    usable = {k: v for k, v in state.items() if k in own and tuple(v.shape) == tuple(own[k].shape)}
+    module.net.load_state_dict(usable, strict=False)
+    rank_zero_info(
+        f"init_from={path}: loaded {len(usable)} of {len(own)} tensors"
+        + (f" (partial: {problem})" if problem else "")
+    )
+    return len(usable)
+
+
+def check_resume(cfg: DictConfig) -> None:
+    """``ckpt_path`` must be a checkpoint of the same network this config builds."""
+    raw = read_checkpoint(cfg.ckpt_path)
+    theirs = dict(raw["hyper_parameters"]["net"])
+    ours = OmegaConf.to_container(cfg.model.net, resolve=True)
+    diff = settings_difference(theirs, ours)
+    if diff:
+        raise ValueError(
+            f"ckpt_path={cfg.ckpt_path}: cannot resume, the checkpoint's network differs from this "
+            f"config's (checkpoint vs config: {'; '.join(diff)}); resume with the run's own "
+            "settings, or use init_from to fine-tune from it"
+        )
 
 
 def build_module(cfg: DictConfig) -> GraspModule:
@@ -49,50 +151,111 @@ def build_module(cfg: DictConfig) -> GraspModule:
             "weights, pass init_from=<run>/checkpoints/<best>.ckpt"
         )
     if cfg.get("init_from"):
-        state = torch.load(cfg.init_from, map_location="cpu", weights_only=False)["state_dict"]
-        missing, unexpected = module.load_state_dict(state, strict=False)
-        rank_zero_info(
-            f"initialised from {cfg.init_from} ({len(missing)} missing, {len(unexpected)} unexpected keys)"
-        )
+        load_init_weights(module, cfg.init_from, strict=bool(cfg.get("init_strict", True)))
     return module
 
 
-@rank_zero_only
-def _log_hyperparameters(loggers: list, cfg: DictConfig, datamodule, module: GraspModule) -> None:
-    params = {
-        k: OmegaConf.to_container(v, resolve=True) if OmegaConf.is_config(v) else v
-        for k, v in cfg.items()
-        if k != "hydra"
-    }
-    params["data_summary"] = datamodule.summary.as_dict()
-    params["num_parameters"] = module.num_parameters
-    for logger in loggers:
-        logger.log_hyperparams(params)
+def check_config(cfg: DictConfig, overrides: list[str]) -> None:
+    """What must hold before anything is built; every message names the key."""
+    check_overrides(cfg, overrides)
+    if cfg.get("ckpt_path") and cfg.get("init_from"):
+        raise ValueError(
+            "ckpt_path (resume a run) and init_from (fine-tune from weights) exclude each other"
+        )
+    split = cfg.get("eval_split", "test")
+    from vergnet.evaluation import SPLITS
+
+    if split not in SPLITS:
+        raise ValueError(f"eval_split={split!r}: must be one of {', '.join(SPLITS)}")
+    # The optimiser's keys are checked now, not after the data is loaded.
+    from vergnet.module import _partial
+
+    _partial(OmegaConf.to_container(cfg.optimizer, resolve=True), "optimizer")
+    if cfg.get("scheduler"):
+        _partial(OmegaConf.to_container(cfg.scheduler, resolve=True), "scheduler")
 
 
-def _to_float(metrics: dict) -> dict[str, float]:
-    return {k: float(v) for k, v in metrics.items()}
+# --------------------------------------------------------------------------------------------
+# The run
+
+
+class _RunInfo(L.Callback):
+    """At fit start (data set up): log the hyper-parameters with the data summary."""
+
+    def __init__(self, cfg: DictConfig):
+        self.cfg = cfg
+
+    @rank_zero_only
+    def on_fit_start(self, trainer, module) -> None:
+        params = {
+            k: OmegaConf.to_container(v, resolve=True) if OmegaConf.is_config(v) else v
+            for k, v in self.cfg.items()
+            if k != "hydra"
+        }
+        dm = trainer.datamodule
+        params["data_summary"] = dm.summary.as_dict() if hasattr(dm, "summary") else {}
+        params["num_parameters"] = module.num_parameters
+        for logger in trainer.loggers:
+            logger.log_hyperparams(params)
+        rank_zero_info(f"model {self.cfg.model.name}: {module.num_parameters:,} parameters")
+
+
+def _selection(datamodule, best: str) -> tuple[str, list[str]]:
+    """("val" | "test" | "last", warnings) for the checkpoint the post-fit test scores."""
+    warnings = []
+    if not best:
+        return "last", warnings
+    if getattr(datamodule, "val_is_test", None) is not None:
+        selection = "test" if datamodule.val_is_test else "val"
+    else:
+        selection = selection_of(best, dict(datamodule.hparams))
+    splits = getattr(datamodule, "splits", {}) or {}
+    n_val = getattr(datamodule, "num_val_images", None)
+    if n_val is None:
+        n_val = len(splits.get("val") or splits.get("test") or [])
+    if 0 < n_val <= 2:
+        warnings.append(
+            f"the validation set has {n_val} image(s): the 'best' checkpoint is chosen by luck"
+        )
+    return selection, warnings
 
 
 def train(cfg: DictConfig) -> dict[str, float]:
     """Fit (and test) one configuration; returns every metric logged, as floats."""
+    overrides = command_line_overrides()
+    check_config(cfg, overrides)
+    route_lightning_logs()
+    if cfg.get("init_from"):
+        adopt_init_settings(cfg, overrides)
+    if cfg.get("ckpt_path"):
+        check_resume(cfg)
     if cfg.get("seed") is not None:
         L.seed_everything(cfg.seed, workers=True)
     start = time.perf_counter()
 
     datamodule = hydra.utils.instantiate(cfg.data, _convert_="all")  # plain dicts: safe checkpoints
     module = build_module(cfg)
-    callbacks = instantiate_group(cfg.get("callbacks"))
+    callbacks = [*instantiate_group(cfg.get("callbacks")), _RunInfo(cfg)]
+    writer = None
+    if cfg.get("test"):
+        writer = EvaluationWriter(
+            cfg.paths.output_dir,
+            split=cfg.get("eval_split", "test"),
+            datamodule=datamodule,
+            num_panels=cfg.evaluation.num_panels,
+            timing=(cfg.evaluation.timing_warmup, cfg.evaluation.timing_repeats),
+            extra={
+                "experiment": cfg.get("experiment_name"),
+                "tags": list(cfg.get("tags") or []),
+                "seed": cfg.get("seed"),
+                "overrides": overrides,
+            },
+        )
+        callbacks.append(writer)
     loggers = instantiate_group(cfg.get("logger"))
     trainer: L.Trainer = hydra.utils.instantiate(
         cfg.trainer, callbacks=callbacks, logger=loggers or False
     )
-
-    datamodule.prepare_data()
-    datamodule.setup("fit")
-    if loggers:
-        _log_hyperparameters(loggers, cfg, datamodule, module)
-    rank_zero_info(f"model {cfg.model.name}: {module.num_parameters:,} parameters")
 
     metrics: dict[str, float] = {}
     if cfg.get("train"):
@@ -100,22 +263,31 @@ def train(cfg: DictConfig) -> dict[str, float]:
         metrics.update(_to_float(trainer.callback_metrics))
 
     best = ""
-    if cfg.get("test"):
+    if writer is not None:
         ckpt = trainer.checkpoint_callback.best_model_path if trainer.checkpoint_callback else ""
         best = ckpt or ""
         if not best:
             rank_zero_info(
-                "no best checkpoint (fast_dev_run or no checkpoint callback): testing current weights"
+                "no best checkpoint (fast_dev_run or no validation): testing the weights"
             )
-        trainer.test(module, datamodule=datamodule, ckpt_path=best or None)
+        selection, warnings = _selection(datamodule, best)
+        writer.selection = selection
+        writer.extra.update(
+            checkpoint=best,
+            train_time_s=time.perf_counter() - start,
+            val_grasp_accuracy=metrics.get("val/grasp_acc"),
+            warnings=warnings,
+        )
+        test_model(trainer, module, datamodule, writer.split, ckpt_path=best or None)
         metrics.update(_to_float(trainer.callback_metrics))
-
-    if cfg.get("test") and cfg.get("evaluate", True) and trainer.is_global_zero:
-        _evaluate_best(cfg, module, datamodule, best, metrics, time.perf_counter() - start)
     metrics["time/total_s"] = time.perf_counter() - start
     _write_summary(cfg, trainer, metrics, best)
     _finish_wandb(loggers)
     return metrics
+
+
+def _to_float(metrics: dict) -> dict[str, float]:
+    return {k: float(v) for k, v in metrics.items()}
 
 
 def _finish_wandb(loggers: list) -> None:
@@ -128,46 +300,26 @@ def _finish_wandb(loggers: list) -> None:
         wandb.finish()
 
 
-def _evaluate_best(
-    cfg: DictConfig, module: GraspModule, datamodule, best: str, metrics: dict, elapsed: float
-) -> None:
-    """metrics.json / per_image.csv / panels for the tested checkpoint, for report.py."""
-    if best:
-        module = GraspModule.from_checkpoint(best).to(module.device)
-    evaluate_module(
-        module,
-        datamodule,
-        cfg.paths.output_dir,
-        OmegaConf.to_container(cfg.metric, resolve=True),
-        split=cfg.get("eval_split", "test"),
-        extra={
-            "checkpoint": best,
-            "experiment": cfg.get("experiment_name"),
-            "tags": list(cfg.get("tags") or []),
-            "train_time_s": elapsed,
-            "val_grasp_accuracy": metrics.get("val/grasp_acc"),
-        },
-    )
-
-
 @rank_zero_only
 def _write_summary(cfg: DictConfig, trainer: L.Trainer, metrics: dict, best: str) -> None:
     out = Path(cfg.paths.output_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    last = (
-        Path(trainer.checkpoint_callback.last_model_path) if trainer.checkpoint_callback else None
-    )
+    last = next((cb for cb in trainer.callbacks if isinstance(cb, LastCheckpoint)), None)
     summary = {
         "metrics": metrics,
         "best_checkpoint": best,
-        "last_checkpoint": str(last) if last else "",
+        "last_checkpoint": last.last_model_path if last else "",
         "output_dir": str(out),
+        "world_size": trainer.world_size,
+        "epochs": trainer.current_epoch,
+        "global_step": trainer.global_step,
     }
-    (out / "train_summary.json").write_text(json.dumps(summary, indent=2))
+    atomic_write_text(out / "train_summary.json", json.dumps(summary, indent=2))
+    test_key = "test/grasp_acc"  # the test loop's key, whichever split it scored (eval_split)
     rank_zero_info(
         f"output: {out}\n  best checkpoint: {best or '-'}\n"
+        f"  last checkpoint: {summary['last_checkpoint'] or '-'}\n"
         f"  metrics: {out / 'metrics.json'} (per image: per_image.csv; panels: best.png, worst.png)\n"
         f"  {cfg.optimized_metric} = {metrics.get(cfg.optimized_metric, float('nan')):.4f}"
-        f"  test/grasp_acc = {metrics.get('test/grasp_acc', float('nan')):.4f}"
+        f"  {test_key} = {metrics.get(test_key, float('nan')):.4f}"
         f"  ({metrics['time/total_s']:.0f} s)"
     )

@@ -7,6 +7,7 @@ from vergnet.metrics.functional import (
     grasp_iou,
     grasp_match,
     paired_grasp_iou,
+    per_image_grid_success,
     per_image_match,
 )
 
@@ -18,5 +19,6 @@ __all__ = [
     "grasp_iou",
     "grasp_match",
     "paired_grasp_iou",
+    "per_image_grid_success",
     "per_image_match",
 ]

@@ -329,6 +329,24 @@ def _image_success(
     return (hits > 0).reshape(len(preds), iou_thr.numel(), ang_thr_rad.numel())
 
 
+def per_image_grid_success(
+    preds: Sequence[Tensor],
+    targets: Sequence[Tensor],
+    iou_thresholds,
+    angle_thresholds_deg,
+    top_k: int = 1,
+) -> Tensor:
+    """``Tensor[N, I, A]`` bool: whether each image succeeds at every (IoU, angle) threshold.
+
+    ``preds`` / ``targets``: per image ``Tensor[K_i, 5]`` / ``Tensor[M_i, 5]`` grasp rows (preds
+    best first); thresholds as in ``grasp_accuracy`` (strict; angles in degrees).
+    """
+    _check_lists(preds, targets)
+    iou_thr = _thresholds(iou_thresholds, "iou_thresholds", 0.0, 1.0)
+    ang_thr = torch.deg2rad(_thresholds(angle_thresholds_deg, "angle_thresholds", 0.0, 180.0))
+    return _image_success(preds, targets, iou_thr, ang_thr, _check_top_k(top_k))
+
+
 def _grasp_accuracy_update(
     preds: Sequence[Tensor],
     targets: Sequence[Tensor],
