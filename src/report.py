@@ -1,7 +1,9 @@
 """Result tables and figures: ``python src/report.py runs=[<run or multirun dir>,...] out=<dir>``.
 
-Thin Hydra entry point over ``vergnet.report.run_report``: collects every metrics.json under
-``runs``, writes tables/*.md|csv, figures/*.png and report.md into ``out`` and prints the tables.
+Thin Hydra entry point over ``vergnet.report.run_report``: collects every metrics.json,
+simulation summary.json and Optuna sweep under ``runs``, writes tables/*.md|csv, figures/*.png and
+report.md into ``out`` and prints the report. ``compare=[<runA>,<runB>]`` compares two runs on the
+same test images instead (exact McNemar, Newcombe interval). Keys: conf/report.yaml.
 """
 
 import hydra

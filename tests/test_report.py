@@ -1,4 +1,9 @@
-"""Result tables and figures (vergnet/report.py) from fake metrics.json in evaluation's schema."""
+"""Result tables and figures (vergnet.report) from fake metrics.json in evaluation's schema.
+
+The helpers here (``fake_result``, ``fake_v2``, ``write_run``, ``write_outcomes``, ``wilson_text``,
+``table_rows``) are shared by the other tests/test_report_*.py files. ``fake_result`` writes a
+first-wave (schema 1) file, as the old evaluation did; ``fake_v2`` the current schema with counts.
+"""
 
 from __future__ import annotations
 
@@ -11,6 +16,7 @@ from pathlib import Path
 
 import cv2
 import pytest
+from scipy.stats import binomtest
 
 from vergnet.report import (
     Cell,
@@ -66,7 +72,7 @@ def fake_result(
         # A distinct checkpoint per call unless given: repeated runs are different models (seeds).
         "checkpoint": checkpoint or f"/x/{next(_CKPT)}.ckpt",
         "split": "test",
-        "num_images": 30,
+        "num_images": 100,
         "grasp_accuracy": accuracy,
         "iou_threshold": 0.25,
         "angle_threshold": 30.0,
@@ -118,6 +124,55 @@ def write_run(root: Path, name: str, result: dict) -> Path:
     path.parent.mkdir(parents=True)
     path.write_text(json.dumps(result, indent=2))
     return path
+
+
+def fake_v2(
+    model: str = "vergnet",
+    successes: int = 27,
+    n: int = 30,
+    seed: int | None = None,
+    selection: str = "val",
+    warnings: tuple = (),
+    source: str | None = None,
+    timing: dict | None = None,
+    **kwargs,
+) -> dict:
+    """A schema 2 metrics.json: counts, interval, seed, selection, warnings, data source."""
+    r = fake_result(model, successes / n, **kwargs)
+    lo, hi = binomtest(successes, n).proportion_ci(method="wilson") if n else (0.0, 1.0)
+    r.update(
+        schema_version=2,
+        num_images=n,
+        num_successes=successes,
+        accuracy_ci95=[float(lo), float(hi)],
+        seed=seed,
+        checkpoint_selection=selection,
+        warnings=list(warnings),
+        inference_timing=timing or {},
+    )
+    if source:
+        r["data"]["source"] = source
+        r["data"]["synthetic"] = None if source != "synthetic" else r["data"]["synthetic"]
+    return r
+
+
+def write_outcomes(run_dir: Path, outcomes: dict[str, bool]) -> Path:
+    """per_image.csv with the id and success columns (the others left empty)."""
+    from vergnet.results import write_per_image
+
+    run_dir.mkdir(parents=True, exist_ok=True)
+    return write_per_image(run_dir, [{"id": k, "success": int(v)} for k, v in outcomes.items()])
+
+
+def wilson_text(k: int, n: int) -> str:
+    """The cell text of k/n, the interval from scipy's Wilson (an independent reference)."""
+    ci = binomtest(k, n).proportion_ci(method="wilson")
+    return f"{100 * k / n:.1f} [{100 * ci.low:.1f}, {100 * ci.high:.1f}] (n={n})"
+
+
+def lead(text: str) -> str:
+    """The number a cell starts with: "95.0 [88.8, 97.8] (n=100)" -> "95.0"."""
+    return text.split()[0]
 
 
 # Table I layout: 2 models x 3 gammas; GR-ConvNet at g=1.5 twice (seeds 0.9 and 0.8).
@@ -182,9 +237,14 @@ def test_models_by_gamma_table(runs):
         ("VERGNet", "RGB-D", "–"),
         ("VERGNet", "RGB-D", "✓"),
     }
-    assert by_row["GR-ConvNet", "RGB-D", "–"][3:6] == ["95.0", "85.0 ± 7.1 (n=2)", "70.0"]
-    assert by_row["VERGNet", "RGB-D", "✓"][3:6] == ["97.0", "93.0", "91.0"]
-    assert by_row["VERGNet", "Depth", "–"][3:6] == ["–", "85.0", "–"]
+    # One run: accuracy [Wilson 95 %] (n images); two runs without seeds: mean ± std (n runs).
+    assert by_row["GR-ConvNet", "RGB-D", "–"][3:6] == [
+        wilson_text(95, 100),
+        "85.0 ± 7.1 (n=2 runs)",
+        wilson_text(70, 100),
+    ]
+    assert [lead(c) for c in by_row["VERGNet", "RGB-D", "✓"][3:6]] == ["97.0", "93.0", "91.0"]
+    assert by_row["VERGNet", "Depth", "–"][3:6] == ["–", wilson_text(85, 100), "–"]
     # ms: mean of the row's runs (GR-ConvNet runs k=0..3 -> 5, 6, 7, 8 ms).
     assert by_row["GR-ConvNet", "RGB-D", "–"][6] == "6.5 ± 1.3 (n=4)"
     # Paper row order: GR-ConvNet before VERGNet; Depth before RGB-D; no B_FE before B_FE.
@@ -198,11 +258,11 @@ def test_models_by_gamma_table(runs):
         "IoU>0.25 & angle<30°",
         "decode min_distance=20 threshold=0.2",
         "N(0, 0.03)",
-        "30 images per run",
+        "n = 100 images per run",
     ):
         assert text in gt.caption, text
     assert "image_center crop" in center.caption and "gt_center" not in center.caption
-    assert table_rows(to_markdown(center))[1][3:5] == ["50.0", "10.0"]
+    assert table_rows(to_markdown(center))[1][3:5] == [wilson_text(50, 100), "10.0"]
 
 
 def test_csv_round_trip(runs, tmp_path):
@@ -239,7 +299,7 @@ def test_condition_columns_keep_noise_apart(tmp_path):
     (table,) = table_models_by_gamma(collect_metrics([tmp_path]))
     rows = table_rows(to_markdown(table))
     assert rows[0][3:7] == ["normal light", "g=1.5 N(0, 0.03)", "g=1.5 N(0, 0.05)", "light=0.05"]
-    assert rows[1][3:7] == ["90.0", "80.0", "60.0", "40.0"]
+    assert [lead(c) for c in rows[1][3:7]] == ["90.0", "80.0", "60.0", "40.0"]
 
 
 def test_ablation_table(runs):
@@ -254,11 +314,12 @@ def test_ablation_table(runs):
         "synthetic (Cornell format), g=1.5",
         "synthetic (Cornell format), g=1.8",
     ]
-    assert [r[1:] for r in rows[1:]] == [
+    assert [[r[1], r[2], *map(lead, r[3:])] for r in rows[1:]] == [
         ["Depth", "–", "–", "85.0", "–"],
         ["RGB-D", "–", "–", "88.0", "–"],
         ["RGB-D", "✓", "97.0", "93.0", "91.0"],
     ]
+    assert rows[1][4] == wilson_text(85, 100)
 
 
 def test_ablation_datasets_are_columns(tmp_path):
@@ -267,7 +328,7 @@ def test_ablation_datasets_are_columns(tmp_path):
     (table,) = table_ablation(collect_metrics([tmp_path]))
     rows = table_rows(to_markdown(table))
     assert rows[0][3:] == ["Cornell, g=1.5", "Jacquard, g=1.5"]
-    assert rows[1][3:] == ["90.0", "80.0"]
+    assert rows[1][3:] == [wilson_text(90, 100), wilson_text(80, 100)]
 
 
 def test_threshold_grid_table(runs):
@@ -286,14 +347,16 @@ def test_threshold_grid_table(runs):
     ]
     # VERGNet + B_FE at g=1.8: accuracy 0.91 minus 1 point per stricter step.
     block = [r for r in rows[1:] if r[0] == "VERGNet" and r[2] == "✓" and r[3] == "g=1.8"]
-    assert [r[4:] for r in block] == [
+    assert [[r[4], *map(lead, r[5:])] for r in block] == [
         [">0.25", "91.0", "90.0", "89.0"],
         [">0.3", "90.0", "89.0", "88.0"],
         [">0.35", "89.0", "88.0", "87.0"],
     ]
+    # Each grid entry counts its images once: 87 % of 100 -> Wilson of 87/100.
+    assert block[2][7] == wilson_text(87, 100)
     # The duplicated GR-ConvNet g=1.5 cell: (90 and 80) -> 85 at the loosest pair.
     dup = next(r for r in rows[1:] if r[0] == "GR-ConvNet" and r[3] == "g=1.5" and r[4] == ">0.25")
-    assert dup[5] == "85.0 ± 7.1 (n=2)"
+    assert dup[5] == "85.0 ± 7.1 (n=2 runs)"
 
 
 def test_same_checkpoint_counted_once(tmp_path):
@@ -307,12 +370,12 @@ def test_same_checkpoint_counted_once(tmp_path):
     rows = table_rows(
         written["tables/accuracy_by_gamma_synthetic-cornell-format_gt-center.md"].read_text()
     )
-    assert rows[1][3:5] == ["90.0", "70.0"]
+    assert rows[1][3:5] == [wilson_text(90, 100), wilson_text(70, 100)]
     kept = make_report([tmp_path], tmp_path / "out2", paper_reference=False, dedupe=False)
     rows = table_rows(
         kept["tables/accuracy_by_gamma_synthetic-cornell-format_gt-center.md"].read_text()
     )
-    assert rows[1][3] == "90.0 ± 0.0 (n=2)"
+    assert rows[1][3] == "90.0 ± 0.0 (n=2 runs)"
 
 
 def test_malformed_metrics_named(tmp_path, runs):
@@ -351,7 +414,7 @@ def test_make_report(runs, tmp_path):
         assert path.is_file(), key
         if key.startswith("tables/") and key.endswith(".md"):
             assert (out / key).with_suffix(".csv").is_file()
-    assert "85.0 ± 7.1 (n=2)" in report
+    assert "85.0 ± 7.1 (n=2 runs)" in report
     # Published numbers beside this run's, labelled as such.
     assert "published (paper)" in report and "this run" in report
     cmp_md = next(
@@ -361,7 +424,14 @@ def test_make_report(runs, tmp_path):
     )
     rows = table_rows(cmp_md.read_text(encoding="utf-8"))
     grc = next(r for r in rows if r[0] == "GR-ConvNet")
-    assert grc[3:9] == ["97.2", "95.0", "96.1", "85.0 ± 7.1 (n=2)", "95.5", "70.0"]
+    assert grc[3:9] == [
+        "97.2",
+        wilson_text(95, 100),
+        "96.1",
+        "85.0 ± 7.1 (n=2 runs)",
+        "95.5",
+        wilson_text(70, 100),
+    ]
     alex = next(r for r in rows if r[0] == "AlexNet")
     assert alex[3:9] == ["72.3", "–", "68.3", "–", "63.1", "–"]
     # A second report into the same folder from fewer runs leaves no stale table behind.
@@ -375,7 +445,7 @@ def test_make_report(runs, tmp_path):
     # No paper reference: no published numbers.
     plain = make_report([runs], tmp_path / "plain", paper_reference=False)
     assert "published (paper)" not in plain["report.md"].read_text(encoding="utf-8")
-    with pytest.raises(ValueError, match="no metrics.json"):
+    with pytest.raises(ValueError, match="no metrics.json, sim summary.json or Optuna sweep"):
         make_report([tmp_path / "plain" / "figures"], tmp_path / "empty")
 
 
@@ -396,7 +466,7 @@ def test_cli(runs, tmp_path):
         cwd=ROOT,
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
-    assert "85.0 ± 7.1 (n=2)" in proc.stdout
+    assert "85.0 ± 7.1 (n=2 runs)" in proc.stdout
     assert "CPU-sized runs" in proc.stdout
     assert (out / "report.md").is_file()
     assert (tmp_path / "logs" / "report" / "runs").is_dir()  # Hydra's own run dir, out of the tree

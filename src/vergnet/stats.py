@@ -190,3 +190,35 @@ def unpaired_detectable_difference(
         raise ValueError(f"n must be positive, got {n}")
     za, zb = _z(1.0 - alpha), NormalDist().inv_cdf(power)
     return (za + zb) * math.sqrt(2 * accuracy * (1 - accuracy) / n)
+
+
+def mcnemar_sample_size(
+    difference: float, discordant_fraction: float, alpha: float = 0.05, power: float = 0.8
+) -> float:
+    """Paired items the McNemar test needs to detect ``difference`` (Connor 1987; the inverse of
+    ``mcnemar_detectable_difference``): ``(z_a sqrt(psi) + z_b sqrt(psi - d^2))^2 / d^2``.
+
+    Not rounded up. ``inf`` when ``difference > discordant_fraction`` (two models that disagree on
+    ``psi`` of the items cannot differ by more than ``psi``).
+    """
+    d, psi = abs(float(difference)), float(discordant_fraction)
+    if d == 0.0:
+        raise ValueError("difference must be non-zero")
+    if not 0.0 < psi <= 1.0:
+        raise ValueError(f"discordant_fraction must be in (0, 1], got {psi}")
+    if d > psi:
+        return float("inf")
+    za, zb = _z(1.0 - alpha), NormalDist().inv_cdf(power)
+    return (za * math.sqrt(psi) + zb * math.sqrt(max(0.0, psi - d * d))) ** 2 / (d * d)
+
+
+def unpaired_sample_size(
+    difference: float, accuracy: float = 0.5, alpha: float = 0.05, power: float = 0.8
+) -> float:
+    """Images per test set two *independent* sets need to detect ``difference`` (normal test; the
+    inverse of ``unpaired_detectable_difference``). Not rounded up."""
+    d = abs(float(difference))
+    if d == 0.0:
+        raise ValueError("difference must be non-zero")
+    za, zb = _z(1.0 - alpha), NormalDist().inv_cdf(power)
+    return (za + zb) ** 2 * 2 * accuracy * (1 - accuracy) / (d * d)
