@@ -143,12 +143,12 @@ def _power_note(where: str, a: str, b: str, n: int, comparisons: list, rs: list[
             text = (
                 f"{head} and the observed discordant fraction ψ = {psi:.3f}"
                 f"{f' (pooled over {k} seeds)' if k > 1 else ''}, the exact McNemar test at "
-                f"α = {ALPHA} detects a difference of {_pts(d_seed)} with {100 * POWER:.0f} % power per seed"
+                f"α = {ALPHA} detects {_pts(d_seed)} with {100 * POWER:.0f} % power per seed"
             )
             if k > 1:
                 d_pool = mcnemar_detectable_difference(total, psi, ALPHA, POWER)
                 text += (
-                    f" ({_pts(d_pool)} pooled over the {k} seeds, were the {total} image-seed "
+                    f" ({_pts(d_pool)[len('a difference of ') :]} pooled over the {k} seeds, were the {total} image-seed "
                     "pairs independent: they are not, the images repeat)"
                 )
             lines.append(text + ".")
@@ -158,7 +158,7 @@ def _power_note(where: str, a: str, b: str, n: int, comparisons: list, rs: list[
         d = unpaired_detectable_difference(n, p, ALPHA, POWER) if 0 < p < 1 else math.nan
         lines.append(
             f"Power ({b} vs {a}, {where}): no per-image outcomes pair these rows; two independent "
-            f"test sets of n = {n} images at accuracy {100 * p:.1f} % detect a difference of "
+            f"test sets of n = {n} images at accuracy {100 * p:.1f} % detect "
             f"{_pts(d)} at α = {ALPHA} with {100 * POWER:.0f} % power (normal approximation)."
         )
     paper = _paper_effect(a, b, fmt)
@@ -187,11 +187,12 @@ def _power_note(where: str, a: str, b: str, n: int, comparisons: list, rs: list[
 
 
 def _pts(d: float) -> str:
+    """ "a difference of 5.3 points", or why there is none."""
     if math.isnan(d):
-        return "an undefined difference (accuracy 0 % or 100 %)"
+        return "no difference that can be computed (accuracy 0 % or 100 %)"
     if math.isinf(d):
-        return "no difference at all (too few images)"
-    return f"{100 * d:.1f} points"
+        return "no difference at all (too few images for any difference up to ψ)"
+    return f"a difference of {100 * d:.1f} points"
 
 
 def _paper_effect(a: str, b: str, fmt: str) -> tuple[float, str] | None:

@@ -208,7 +208,10 @@ def _number(x: float | None) -> str:
 
 
 def _raw(v) -> str:
-    return _number(v) if isinstance(v, float) else str(v)
+    """Full precision for floats (p-values can be tiny), '' for NaN."""
+    if isinstance(v, float):
+        return "" if math.isnan(v) else repr(v)
+    return str(v)
 
 
 ACCURACY_FIELDS = ("std", "n", "images", "ci_low", "ci_high", "values", "seeds", "flag")
