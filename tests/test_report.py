@@ -121,7 +121,7 @@ def fake_result(
 
 def write_run(root: Path, name: str, result: dict) -> Path:
     path = root / name / "metrics.json"
-    path.parent.mkdir(parents=True)
+    path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(result, indent=2))
     return path
 

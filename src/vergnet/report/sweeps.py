@@ -274,25 +274,31 @@ def table_sweep(sweep: OptunaSweep, note: str | None = None) -> list[Table]:
     """[trials table, importance table] of one sweep."""
     best = sweep.best_trial()
     runs = [t.run for t in sweep.trials if t.run is not None]
-    rows = []
+    rows, raw = [], []
     for t in sweep.trials:
-        test = Cell.accuracy().add_run(t.run) if t.run is not None else None
-        split = t.run.split if t.run is not None else "–"
+        r = t.run
+        test = Cell.accuracy().add_run(r) if r is not None else None
         obj = "–" if t.objective is None else f"{100 * t.objective:.1f}"
-        if t.run is not None and t.run.val_images:
-            obj += f" (n={t.run.val_images})"
+        if r is not None and r.val_images:
+            obj += f" (n={r.val_images})"
+        mark = BEST_MARK if t is best else ""
+        values = [t.params.get(k) for k in sweep.params]
+        split = r.split if r is not None else "–"
         rows.append(
-            [
-                BEST_MARK if t is best else "",
-                str(t.number),
-                *(_value_text(t.params.get(k)) for k in sweep.params),
-                obj,
-                split,
-                test,
-                t.problem or "",
-                str(t.run_dir),
-            ]
+            [mark, str(t.number), *map(_value_text, values), obj, split, test]
+            + [t.problem or "", str(t.run_dir)]
         )
+        ci = test.interval if test is not None else None
+        raw.append(
+            [mark, t.number, *values, None if t.objective is None else 100 * t.objective]
+            + [r.val_images if r else None, split if r else None]
+            + [100 * r.grasp_accuracy if r else None, r.num_successes if r else None]
+            + [r.num_images if r else None, ci[0] if ci else None, ci[1] if ci else None]
+            + [t.problem or "", str(t.run_dir)]
+        )
+    csv_header = ["best", "trial", *sweep.params, f"{sweep.objective_name} %", "val images"]
+    csv_header += ["evaluated split", "accuracy %", "successes", "images", "ci_low", "ci_high"]
+    csv_header += ["problem", "folder"]
     header = ["best", "trial", *sweep.params, f"objective: {sweep.objective_name} %"]
     header += ["evaluated split", "accuracy % [95 % CI] (n)", "problem", "folder"]
     where = sorted({dataset_label(dataset_key(r)) for r in runs})
@@ -322,7 +328,7 @@ def table_sweep(sweep: OptunaSweep, note: str | None = None) -> list[Table]:
         )
     name = slug("optuna", sweep.sweep_dir.name)
     title = f"Optuna sweep — {sweep.sweep_dir.name}"
-    trials = Table(name, title, caption, header, rows, notes=notes)
+    trials = Table(name, title, caption, header, rows, notes=notes, csv=(csv_header, raw))
 
     importance, how = param_importance(sweep)
     rank = sorted(importance.items(), key=lambda kv: -kv[1])
