@@ -62,7 +62,7 @@ def fake_result(
         **lowlight_changes,
     }
     # Grid: accuracy at the loosest pair, 1 point lower per stricter step (distinct values).
-    grid = [[accuracy - 0.01 * (i + a) for a in range(3)] for i in range(3)]
+    grid = [[max(0.0, accuracy - 0.01 * (i + a)) for a in range(3)] for i in range(3)]
     flat = {
         f"iou{i:g}_ang{a:g}": grid[x][y] for x, i in enumerate(IOUS) for y, a in enumerate(ANGLES)
     }
@@ -387,6 +387,11 @@ def test_malformed_metrics_named(tmp_path, runs):
     results = collect_metrics([runs, tmp_path / "more"], skip_bad=True)
     assert len(results) == 10
     assert sorted(p.parent.name for p, _ in results.skipped) == ["broken", "truncated"]
+    off = fake_result()
+    off["grid"]["accuracy"][0][0] = -0.01
+    write_run(tmp_path / "grid", "off", off)
+    with pytest.raises(ValueError, match=r"off.metrics\.json.*outside \[0, 1\]"):
+        collect_metrics([tmp_path / "grid"])
     with pytest.raises(FileNotFoundError, match="nowhere"):
         collect_metrics([tmp_path / "nowhere"])
     assert bad.is_file()

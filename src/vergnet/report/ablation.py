@@ -26,6 +26,7 @@ from vergnet.report.keys import (
     dataset_caption,
     dataset_key,
     dataset_label,
+    images_caption,
     noise_caption,
     setting_caption,
     setting_key,
@@ -88,7 +89,8 @@ def _caption(setting: tuple, rs: list[Run], varying: set[str], note: str | None)
         caption += f", {note}"
     caption += f", {setting_caption(setting, varying)}"
     noise = noise_caption({condition_key(r) for r in rs})
-    return caption + (f", {noise}." if noise else ".")
+    caption += f", {noise}" if noise else ""
+    return caption + f", {images_caption(rs)}."
 
 
 def table_ablation(

@@ -94,6 +94,8 @@ def _report_problem(r: EvaluationResult) -> str | None:
             return f"grid is malformed ({err!r})"
         if (len(rows), *{len(row) for row in rows}) != shape:
             return f"grid.accuracy does not match the {shape[0]} x {shape[1]} thresholds"
+        if any(not 0.0 <= v <= 1.0 for row in rows for v in row):
+            return "grid.accuracy holds a value outside [0, 1]"
     return None
 
 

@@ -17,7 +17,7 @@ import numpy as np
 from vergnet.report.cells import Cell, Table
 
 PERCENT = (0.0, 100.0)
-ERROR_BARS = "error bars: Wilson 95 % interval (one run) or ± sample std (several seeds)"
+ERROR_BARS = "Error bars: Wilson 95 % interval (one run) or ± sample std (several seeds)"
 
 
 def new_figure(width: float, height: float):
@@ -68,10 +68,11 @@ def figure_lines(
     fig.subplots_adjust(left=0.11, right=0.97, top=0.92, bottom=0.26)
     ax = fig.add_subplot(1, 1, 1)
     x = np.arange(len(columns))
-    for label, cells in series.items():
+    dodge = 0.06  # series side by side, so that their error bars do not hide each other
+    for i, (label, cells) in enumerate(series.items()):
         bars = np.array([error_bar(c) for c in cells]).reshape(-1, 3)
         ax.errorbar(
-            x,
+            x + dodge * (i - (len(series) - 1) / 2),
             bars[:, 0],
             yerr=bars[:, 1:].T,
             marker="o",

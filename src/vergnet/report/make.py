@@ -67,7 +67,9 @@ def _header(paths, runs, skipped, duplicates, sims, sweeps, in_sweeps) -> list[s
     lines = [
         "# VERGNet result report",
         "",
-        f"{len(runs)} results from: " + ", ".join(f"`{p}`" for p in paths) + ".",
+        f"{len(runs)} evaluation results (metrics.json) from: "
+        + ", ".join(f"`{p}`" for p in paths)
+        + ".",
     ]
     if sweeps:
         lines.append(
@@ -96,7 +98,7 @@ def _header(paths, runs, skipped, duplicates, sims, sweeps, in_sweeps) -> list[s
         lines += [f"- `{r.metrics_path}` (checkpoint `{r.checkpoint}`)" for r in duplicates]
     lines += [
         "",
-        "Every accuracy: % [Wilson 95 % interval] (n images) for one run, mean ± sample std "
+        "Every accuracy: % [Wilson 95 % interval] (n images or trials) for one run, mean ± sample std "
         "(n seeds) for several; † marks a checkpoint chosen on the test split; each caption "
         "names the data source, n and the evaluation setting.",
         "",

@@ -201,7 +201,9 @@ def table_robot_paired(sims: list[SimRun], note: str | None = None) -> list[Tabl
 def table_robot_failures(sims: list[SimRun]) -> Table:
     """Per simulated run: trials, successes and each failure reason (count, % of trials)."""
     rows, raw = [], []
-    order = sorted(sims, key=lambda s: (s.group(), variant_sort(s.variant()[:3]), s.condition()))
+    order = sorted(
+        sims, key=lambda s: (s.group(), variant_sort(s.variant()[:3]), s.condition(), str(s.seed))
+    )
     for s in order:
         n = s.summary["num_trials"]
         failures = s.summary.get("failures") or {}
