@@ -31,21 +31,26 @@ SPACE = {
 }
 
 
-def make_sweep(root: Path, n: int = 12, finished: bool = True) -> Path:
-    """Trial k: random lr and width, lam; the objective is lam / 2.5 alone (val accuracy)."""
+def make_sweep(
+    root: Path, n: int = 12, finished: bool = True, multirun: bool = False, fixed: dict = None
+) -> Path:
+    """Trial k: random lr and width, lam; the objective is lam / 2.5 alone (val accuracy).
+
+    As hydra-optuna-sweeper 1.3 leaves it: the sweeper's config in each trial's
+    .hydra/hydra.yaml (``multirun=True``: in a multirun.yaml instead, as the basic sweeper does);
+    ``fixed``: sweeper params given a plain value on the command line (not searched).
+    """
     sweep = root / "multiruns" / "2024-01-01_optuna"
     sweep.mkdir(parents=True)
-    multirun = {
-        "hydra": {
-            "sweeper": {
-                "_target_": "hydra_plugins.hydra_optuna_sweeper.optuna_sweeper.OptunaSweeper",
-                "direction": "maximize",
-                "params": SPACE,
-            }
-        },
-        "optimized_metric": "val/grasp_acc",
+    space = {**SPACE, **{k: "choice(0.25, 0.5, 1.0)" for k in fixed or {}}}
+    sweeper = {
+        "_target_": "hydra_plugins.hydra_optuna_sweeper.optuna_sweeper.OptunaSweeper",
+        "direction": "maximize",
+        "params": space,
     }
-    (sweep / "multirun.yaml").write_text(yaml.safe_dump(multirun, sort_keys=False))
+    if multirun:
+        cfg = {"hydra": {"sweeper": sweeper}, "optimized_metric": "val/grasp_acc"}
+        (sweep / "multirun.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
     rng = random.Random(0)
     best = None
     for k in range(n):
@@ -57,8 +62,14 @@ def make_sweep(root: Path, n: int = 12, finished: bool = True) -> Path:
         objective = params["loss.lam"] / 2.5
         trial = sweep / str(k)
         (trial / ".hydra").mkdir(parents=True)
-        overrides = [f"{key}={value}" for key, value in params.items()] + ["hparams_search=optuna"]
+        overrides = [f"{key}={value}" for key, value in {**params, **(fixed or {})}.items()]
+        overrides.append("hparams_search=optuna")
         (trial / ".hydra" / "overrides.yaml").write_text(yaml.safe_dump(overrides))
+        if not multirun:
+            hydra_cfg = {"hydra": {"sweeper": sweeper, "overrides": {"task": overrides}}}
+            (trial / ".hydra" / "hydra.yaml").write_text(yaml.safe_dump(hydra_cfg, sort_keys=False))
+            config = {"optimized_metric": "val/grasp_acc", "seed": 42}
+            (trial / ".hydra" / "config.yaml").write_text(yaml.safe_dump(config))
         if k == n - 1:  # failed trial: nothing written
             continue
         if k == n - 2:  # no metrics.json (test: false), only the training summary
@@ -76,8 +87,9 @@ def make_sweep(root: Path, n: int = 12, finished: bool = True) -> Path:
     return sweep
 
 
-def test_read_sweep(tmp_path):
-    sweep_dir = make_sweep(tmp_path)
+@pytest.mark.parametrize("multirun", [False, True])
+def test_read_sweep(tmp_path, multirun):
+    sweep_dir = make_sweep(tmp_path, multirun=multirun)
     assert find_sweeps([tmp_path]) == [sweep_dir.resolve()]
     sweep = read_sweep(sweep_dir)
     assert sweep.params == list(SPACE) and len(sweep.trials) == 12
@@ -127,9 +139,24 @@ def test_parameter_importance_finds_the_one_that_matters(tmp_path):
     assert table_rows(to_markdown(table))[1][0] == "loss.lam"
 
 
+def test_fixed_sweeper_parameter_is_not_searched(tmp_path):
+    for finished in (True, False):
+        sweep = read_sweep(
+            make_sweep(tmp_path / str(finished), finished=finished, fixed={"model.width": 0.5})
+        )
+        assert sweep.params == list(SPACE) and sweep.fixed == {"model.width": 0.5}
+        trials, _ = table_sweep(sweep)
+        assert "fixed on the command line: model.width=0.5" in trials.caption
+        assert "model.width" not in trials.header
+
+
 def test_importance_needs_trials(tmp_path):
     sweep = read_sweep(make_sweep(tmp_path, n=2))
     assert param_importance(sweep) == ({}, "not computed: needs 2 or more finished trials, has 1")
+    sweep = read_sweep(make_sweep(tmp_path / "flat", n=5))
+    for t in sweep.trials:
+        t.objective = None if t.objective is None else 0.0
+    assert param_importance(sweep)[1] == "not computed: all 4 trials have the same objective"
 
 
 def test_running_study_and_trials_kept_out_of_the_main_tables(tmp_path):

@@ -1,9 +1,11 @@
 """Optuna sweeps (``python src/train.py -m hparams_search=optuna``): trials, best trial, importance.
 
-A sweep folder (a multirun dir) holds ``multirun.yaml`` (the sweeper's config: search space,
-direction), ``optimization_results.yaml`` when the study has finished (``best_params``,
-``best_value``) and one folder per trial with ``.hydra/overrides.yaml`` (the trial's sampled
-parameters) and, like any run, ``metrics.json`` / ``per_image.csv``. The report shows:
+A sweep folder (a multirun dir) holds one folder per trial with ``.hydra/overrides.yaml`` (the
+trial's sampled parameters), ``.hydra/hydra.yaml`` (the sweeper's config: search space,
+direction) and, like any run, ``metrics.json`` / ``per_image.csv`` (or at least
+``train_summary.json``), and ``optimization_results.yaml`` (``best_params``, ``best_value``) once
+the study has finished; hydra-optuna-sweeper 1.3 writes no ``multirun.yaml`` (read when present).
+The report shows:
 
 - a table of trials: the sampled parameters, the objective (validation accuracy: metrics.json
   ``val_grasp_accuracy``, else ``train_summary.json``'s optimised metric), the evaluated split's
@@ -62,6 +64,7 @@ class OptunaSweep:
     best_params: dict | None = None
     best_value: float | None = None
     trials: list[Trial] = field(default_factory=list)
+    fixed: dict = field(default_factory=dict)  # sweeper params fixed on the command line
 
     @property
     def trial_dirs(self) -> set[Path]:
@@ -86,24 +89,46 @@ def _same(a, b) -> bool:
     return str(a) == str(b)
 
 
-def _is_optuna_multirun(path: Path) -> bool:
+def _load_yaml(path: Path) -> dict:
     try:
-        cfg = yaml.safe_load(path.read_text()) or {}
-        target = str(((cfg.get("hydra") or {}).get("sweeper") or {}).get("_target_", ""))
-    except (OSError, yaml.YAMLError, AttributeError):
+        data = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as err:
+        raise ResultError(path, f"not readable YAML ({err})") from err
+    if not isinstance(data, dict):
+        raise ResultError(path, f"expected a mapping, got {type(data).__name__}")
+    return data
+
+
+def _sweeper_of(cfg: dict) -> dict:
+    sweeper = (cfg.get("hydra") or {}).get("sweeper") if isinstance(cfg, dict) else None
+    return sweeper if isinstance(sweeper, dict) else {}
+
+
+def _is_optuna(path: Path) -> bool:
+    """Does this multirun.yaml / .hydra/hydra.yaml name the Optuna sweeper?"""
+    try:
+        if "optuna" not in path.read_text(encoding="utf-8").lower():  # cheap test first
+            return False
+        return "optuna" in str(_sweeper_of(_load_yaml(path)).get("_target_", "")).lower()
+    except (OSError, UnicodeDecodeError, ResultError):
         return False
-    return "optuna" in target.lower()
 
 
 def find_sweeps(paths) -> list[Path]:
-    """Sweep folders under ``paths``: those with optimization_results.yaml, or whose
-    multirun.yaml names the Optuna sweeper (a study still running)."""
+    """Sweep folders under ``paths``: those with optimization_results.yaml, and those whose
+    multirun.yaml or whose trials' .hydra/hydra.yaml name the Optuna sweeper (a study still
+    running: the sweeper writes optimization_results.yaml at the end, and no multirun.yaml)."""
     found: set[Path] = set()
     for p in map(Path, paths):
         if not p.is_dir():
             continue
         found |= {f.parent.resolve() for f in p.rglob(RESULTS_FILE)}
-        found |= {f.parent.resolve() for f in p.rglob(MULTIRUN_FILE) if _is_optuna_multirun(f)}
+        found |= {f.parent.resolve() for f in p.rglob(MULTIRUN_FILE) if _is_optuna(f)}
+        found |= {
+            f.parent.parent.parent.resolve()
+            for f in p.rglob("hydra.yaml")
+            if f.parent.name == ".hydra" and _is_optuna(f)
+        }
     return sorted(found)
 
 
@@ -116,42 +141,68 @@ def _parse_override(item: str) -> tuple[str, object]:
     return key.lstrip("+~"), parsed
 
 
-def read_sweep(sweep_dir: str | Path) -> OptunaSweep:
-    """An Optuna sweep folder -> OptunaSweep (trials sorted by number); ResultError if unreadable."""
-    sweep_dir = Path(sweep_dir)
-    space: dict[str, str] = {}
-    direction, objective = "maximize", "val/grasp_acc"
+def _trial_dirs(sweep_dir: Path) -> list[Path]:
+    return sorted(p for p in sweep_dir.iterdir() if (p / ".hydra").is_dir())
+
+
+def _sweep_config(sweep_dir: Path) -> tuple[dict, str | None]:
+    """(the sweeper's config, optimized_metric): from multirun.yaml when there is one, else
+    from a trial's .hydra/hydra.yaml and .hydra/config.yaml (what hydra-optuna-sweeper leaves)."""
     multirun = sweep_dir / MULTIRUN_FILE
     if multirun.is_file():
-        try:
-            cfg = yaml.safe_load(multirun.read_text()) or {}
-        except yaml.YAMLError as err:
-            raise ResultError(multirun, f"not valid YAML ({err})") from err
-        sweeper = (cfg.get("hydra") or {}).get("sweeper") or {}
-        space = {str(k): str(v) for k, v in (sweeper.get("params") or {}).items()}
-        direction = str(sweeper.get("direction", direction))
-        objective = str(cfg.get("optimized_metric") or objective)
+        cfg = _load_yaml(multirun)
+        return _sweeper_of(cfg), cfg.get("optimized_metric")
+    for trial in _trial_dirs(sweep_dir):
+        hydra_yaml, config_yaml = trial / ".hydra" / "hydra.yaml", trial / ".hydra" / "config.yaml"
+        if hydra_yaml.is_file():
+            metric = (
+                _load_yaml(config_yaml).get("optimized_metric") if config_yaml.is_file() else None
+            )
+            return _sweeper_of(_load_yaml(hydra_yaml)), metric
+    return {}, None
+
+
+def read_sweep(sweep_dir: str | Path) -> OptunaSweep:
+    """An Optuna sweep folder -> OptunaSweep (trials sorted by number); ResultError if unreadable.
+
+    The searched parameters are ``best_params``' keys when the study finished; else the
+    sweeper's ``params`` whose values differ between trials. A sweeper parameter given a plain
+    value on the command line is fixed, not searched (the sweeper drops it): ``sweep.fixed``.
+    """
+    sweep_dir = Path(sweep_dir)
+    sweeper, metric = _sweep_config(sweep_dir)
+    space = {str(k): str(v) for k, v in (sweeper.get("params") or {}).items()}
+    direction = str(sweeper.get("direction", "maximize"))
     best_params = best_value = None
-    results = sweep_dir / RESULTS_FILE
-    if results.is_file():
-        try:
-            res = yaml.safe_load(results.read_text()) or {}
-        except yaml.YAMLError as err:
-            raise ResultError(results, f"not valid YAML ({err})") from err
+    if (sweep_dir / RESULTS_FILE).is_file():
+        res = _load_yaml(sweep_dir / RESULTS_FILE)
         best_params, best_value = res.get("best_params"), res.get("best_value")
         if not isinstance(best_params, dict):
-            raise ResultError(results, "has no best_params mapping")
-    names = list(space) or list(best_params or {})
-    sweep = OptunaSweep(sweep_dir, names, space, direction, objective, best_params, best_value)
-    for trial_dir in sorted(p for p in sweep_dir.iterdir() if (p / ".hydra").is_dir()):
-        sweep.trials.append(_read_trial(trial_dir, sweep))
-    sweep.trials.sort(key=lambda t: t.number)
-    if not sweep.params:  # no search space recorded: every override that varies between trials
-        seen: dict[str, set] = {}
-        for t in sweep.trials:
-            for k, v in t.params.items():
-                seen.setdefault(k, set()).add(json.dumps(v, default=str))
-        sweep.params = sorted(k for k, v in seen.items() if len(v) > 1)
+            raise ResultError(sweep_dir / RESULTS_FILE, "has no best_params mapping")
+    sweep = OptunaSweep(
+        sweep_dir, [], space, direction, str(metric or "val/grasp_acc"), best_params, best_value
+    )
+    sweep.trials = sorted(
+        (_read_trial(d, sweep) for d in _trial_dirs(sweep_dir)), key=lambda t: t.number
+    )
+    values: dict[str, set] = {}
+    for t in sweep.trials:
+        for k, v in t.params.items():
+            values.setdefault(k, set()).add(json.dumps(v, default=str))
+    if best_params:
+        sweep.params = [k for k in space if k in best_params]
+        sweep.params += [k for k in best_params if k not in space]
+    else:
+        candidates = list(space) or sorted(values)
+        sweep.params = [
+            k for k in candidates if len(values.get(k, ())) > 1 or len(sweep.trials) < 2
+        ]
+    sweep.fixed = {
+        k: sweep.trials[0].params[k]
+        for k in space
+        if k not in sweep.params and sweep.trials and k in sweep.trials[0].params
+    }
+    sweep.search_space = {k: v for k, v in space.items() if k in sweep.params}
     return sweep
 
 
@@ -231,6 +282,8 @@ def param_importance(sweep: OptunaSweep) -> tuple[dict[str, float], str]:
     ]
     if len(trials) < 2 or not sweep.params:
         return {}, f"not computed: needs 2 or more finished trials, has {len(trials)}"
+    if len({t.objective for t in trials}) == 1:
+        return {}, f"not computed: all {len(trials)} trials have the same objective"
     try:
         import optuna
     except ImportError:
@@ -304,6 +357,10 @@ def table_sweep(sweep: OptunaSweep, note: str | None = None) -> list[Table]:
     where = sorted({dataset_label(dataset_key(r)) for r in runs})
     settings = sorted({setting_caption(setting_key(r), set()) for r in runs})
     space = ", ".join(f"{k} ∈ {v}" for k, v in sweep.search_space.items()) or "not recorded"
+    if sweep.fixed:
+        space += "; fixed on the command line: " + ", ".join(
+            f"{k}={v}" for k, v in sweep.fixed.items()
+        )
     caption = (
         f"Source: Optuna sweep `{sweep.sweep_dir}` ({sweep.direction} {sweep.objective_name}), "
         f"{len(sweep.trials)} trials; data: {', '.join(where) or 'no metrics.json'}"
