@@ -72,6 +72,16 @@ def test_compare_refuses_different_images_and_missing_outcomes(tmp_path):
         compare_runs(a, c)
 
 
+def test_compare_names_what_else_differs(tmp_path):
+    outcomes = {f"img{i}": i % 3 > 0 for i in range(30)}
+    a = _run(tmp_path, "a", outcomes, seed=0)
+    b = _run(tmp_path, "b", {k: not v for k, v in outcomes.items()}, seed=0, gamma=1.8)
+    result = compare_runs(a, b)
+    assert result.differences == ["low light (g=1.5 vs g=1.8)"]
+    assert "note: the runs differ in low light (g=1.5 vs g=1.8)" in result.describe()
+    assert result.comparison.neither == 0 and result.comparison.both == 0  # all discordant
+
+
 def test_compare_cli(tmp_path):
     a, b = _newcombe_pair(tmp_path)
     proc = subprocess.run(
@@ -239,3 +249,4 @@ def test_make_report_puts_the_paired_tests_beside_table_iii(tmp_path):
     assert "75.0 ± 5.0 (n=3 seeds)" in section and "pooled (3 seeds)" in section
     assert "stratified exact McNemar" in section and "images repeat across seeds" in section
     assert "Power (RGB-D + B_FE vs RGB-D" in section
+    assert section.count("n = 40 images per run") >= 2  # Table III and its paired tests
