@@ -1,5 +1,6 @@
 """Training end to end: configs compose, every model trains, resume, determinism, DDP on CPU."""
 
+import csv
 import json
 import subprocess
 import sys
@@ -220,16 +221,20 @@ def test_split_that_leaves_a_side_empty(tiny_train_cfg):
         instantiate(cfg.data, _convert_="all").setup()
 
 
-def test_ddp_cpu_two_processes_sync_metrics(tmp_path, data_dir):
-    """Two gloo processes train and test through the CLI: one output dir, and the synchronised
-    test accuracy equals a one-process evaluation of the same checkpoint on the same images."""
+def test_ddp_cpu_two_processes_finish_with_the_one_process_metrics(tmp_path, data_dir):
+    """Two gloo processes train and test through the CLI (world size 2, asserted from the run):
+    the run ends with exit 0, one output dir, and a metrics.json / per_image.csv identical to a
+    one-process evaluation of the same checkpoint on the same images."""
     run_dir = tmp_path / "run"
     cmd = [
         sys.executable,
         str(ROOT / "src" / "train.py"),
         "trainer=ddp_cpu",
         *TINY,
+        "trainer.devices=2",  # after TINY, which sets 1
+        "trainer.strategy=ddp",
         "data.batch_size=2",
+        "decode.threshold=-1000",  # an untrained net: keep every peak, so rows carry numbers
         "trainer.limit_test_batches=null",  # 4 test images: 2 per rank
         f"paths.data_dir={data_dir}",
         f"paths.log_dir={tmp_path / 'logs'}",
@@ -238,9 +243,54 @@ def test_ddp_cpu_two_processes_sync_metrics(tmp_path, data_dir):
     run = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert run.returncode == 0, run.stderr[-4000:]
     summary = json.loads((run_dir / "train_summary.json").read_text())
-    evaluation = json.loads((run_dir / "metrics.json").read_text())
-    assert evaluation["num_images"] == 4
-    assert summary["metrics"]["test/grasp_acc"] == pytest.approx(evaluation["grasp_accuracy"])
+    assert summary["world_size"] == 2
+    assert (run_dir / "train_ddp_process_1.log").is_file()  # rank 1 ran, in the same directory
+    ddp = json.loads((run_dir / "metrics.json").read_text())
+    assert ddp["num_images"] == 4
+    assert summary["metrics"]["test/grasp_acc"] == pytest.approx(ddp["grasp_accuracy"])
+    one = tmp_path / "eval"
+    cmd = [
+        sys.executable,
+        str(ROOT / "src" / "eval.py"),
+        f"ckpt_path={summary['best_checkpoint']}",
+        "logger=csv",
+        "trainer.accelerator=cpu",
+        "timing_repeats=2",
+        f"paths.data_dir={data_dir}",
+        f"hydra.run.dir={one}",
+    ]
+    run = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr[-4000:]
+    single = json.loads((one / "metrics.json").read_text())
+    for key in ("num_images", "num_successes", "grasp_accuracy", "grid", "accuracy_ci95"):
+        assert ddp[key] == single[key], key
+    # Same images, same outcomes; numbers agree to float32 precision (other batch compositions).
+    rows = [list(csv.DictReader(open(d / "per_image.csv"))) for d in (run_dir, one)]
+    assert [(r["id"], r["success"]) for r in rows[0]] == [(r["id"], r["success"]) for r in rows[1]]
+    for a, b in zip(*rows):
+        for key in ("best_iou", "score", "x", "y", "opening"):
+            assert float(a[key]) == pytest.approx(float(b[key]), rel=1e-5, abs=1e-4), key
     assert not (tmp_path / "logs").exists() or not any(
         (tmp_path / "logs").rglob("train_summary.json")
     )
+
+
+def test_overfit_check_reads_the_grasp_loss(caplog):
+    import logging
+    from types import SimpleNamespace
+
+    from vergnet.runs import OverfitCheck
+
+    caplog.set_level(logging.INFO)
+    for history, warned in (([2.0, 0.5, 0.1], False), ([2.0, 1.5, 1.0], True)):
+        check = OverfitCheck(min_reduction=10)
+        trainer = SimpleNamespace(is_global_zero=True, callback_metrics={})
+        for value in history:
+            trainer.callback_metrics = {"train/grasp_epoch": torch.tensor(value),
+                                        "train/enhance_epoch": torch.tensor(29.85)}  # fmt: skip
+            check.on_train_epoch_end(trainer, None)
+        caplog.clear()
+        check.on_train_end(trainer, None)
+        record = caplog.records[-1]
+        assert f"grasp loss 2 -> {history[-1]:.4g}" in record.message and "floor" in record.message
+        assert (record.levelno == logging.WARNING) == warned

@@ -8,7 +8,10 @@ defaults:
   - override /hydra/sweeper: optuna
 
 optimized_metric: val/grasp_acc
-test: false                    # trials select on validation only; test the winner afterwards
+# Trials are chosen on validation only: each trial's post-fit evaluation scores the VALIDATION split
+# (metrics.json, split=val, with its interval), so the search never sees the test set; evaluate
+# the winner on test afterwards (python src/eval.py ckpt_path=<best trial>/checkpoints/...).
+eval_split: val
 experiment_name: hparams_search
 
 hydra:

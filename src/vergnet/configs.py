@@ -53,7 +53,7 @@ class ConfigKeyError(ValueError):
 
 
 def _close(name: str, options) -> str:
-    near = difflib.get_close_matches(name, list(options), n=1)
+    near = difflib.get_close_matches(name, [o for o in options if o != name], n=1)
     return f" (did you mean {near[0]!r}?)" if near else ""
 
 

@@ -10,6 +10,7 @@
   ends, written atomically (a kill never leaves half a checkpoint). Lightning 2.6's
   ``ModelCheckpoint(save_last=True)`` writes it only when a top-k checkpoint is saved, so a run
   whose metric stopped improving kept the weights of that early epoch as "last".
+- ``OverfitCheck`` (``debug=overfit``): the grasp loss, not the total, must fall towards 0.
 - ``EpochSummary``: one log line per epoch (epoch, losses, validation accuracy, time), which a
   run writing to a file or CI shows where a progress bar shows nothing.
 - ``route_lightning_logs``: Lightning's loggers propagate to the root logger, so its messages
@@ -20,6 +21,7 @@ from __future__ import annotations
 
 import logging
 import os
+import sys
 import time
 from pathlib import Path
 
@@ -60,21 +62,31 @@ def check_run_dir(run_dir: str | Path, ckpt_path: str | None, overwrite: bool) -
 
 
 class RunDirGuard(HydraCallback):
-    """Refuse to start a run or sweep in a non-empty directory (see ``check_run_dir``)."""
+    """Refuse to start a run or sweep in a non-empty directory (see ``check_run_dir``).
+
+    Hydra turns exceptions raised by callbacks into warnings, so the refusal is a message on
+    stderr and ``SystemExit(1)``, which it lets through.
+    """
+
+    @staticmethod
+    def _check(run_dir, ckpt_path, config: DictConfig) -> None:
+        try:
+            check_run_dir(
+                run_dir, ckpt_path, bool(OmegaConf.select(config, "overwrite", default=False))
+            )
+        except RunDirError as err:
+            print(f"error: {err}", file=sys.stderr)
+            raise SystemExit(1) from None
 
     def on_run_start(self, config: DictConfig, **kwargs) -> None:
-        check_run_dir(
+        self._check(
             OmegaConf.select(config, "hydra.run.dir"),
             OmegaConf.select(config, "ckpt_path", default=None),
-            bool(OmegaConf.select(config, "overwrite", default=False)),
+            config,
         )
 
     def on_multirun_start(self, config: DictConfig, **kwargs) -> None:
-        check_run_dir(
-            OmegaConf.select(config, "hydra.sweep.dir"),
-            None,
-            bool(OmegaConf.select(config, "overwrite", default=False)),
-        )
+        self._check(OmegaConf.select(config, "hydra.sweep.dir"), None, config)
 
 
 class LastCheckpoint(L.Callback):
@@ -151,6 +163,38 @@ class EpochSummary(L.Callback):
             + "  ".join(parts)
             + f"  ({time.perf_counter() - self._start:.1f} s)"
         )
+
+
+class OverfitCheck(L.Callback):
+    """``debug=overfit``: the GRASP loss must fall towards 0 on a few fixed batches.
+
+    The total loss cannot: the enhancement terms have a floor (an image cannot be at once
+    smooth, exposed at E and colour-balanced), so the check reads ``train/grasp``. At the end it
+    logs the first and last epoch's grasp loss and warns when it fell by less than
+    ``min_reduction`` (10x by default): the pipeline cannot fit what it is shown.
+    """
+
+    def __init__(self, min_reduction: float = 10.0):
+        self.min_reduction = float(min_reduction)
+        self.history: list[float] = []
+
+    def on_train_epoch_end(self, trainer, pl_module) -> None:
+        value = trainer.callback_metrics.get("train/grasp_epoch")
+        if value is not None:
+            self.history.append(float(value))
+
+    def on_train_end(self, trainer, pl_module) -> None:
+        if not trainer.is_global_zero or len(self.history) < 2:
+            return
+        first, last = self.history[0], self.history[-1]
+        ratio = first / last if last > 0 else float("inf")
+        enh = trainer.callback_metrics.get("train/enhance_epoch")
+        floor = f"; the enhancement loss ends at {float(enh):.4g} (it has a floor)" if enh else ""
+        message = f"overfit: grasp loss {first:.4g} -> {last:.4g} ({ratio:.1f}x lower){floor}"
+        if ratio < self.min_reduction:
+            log.warning(f"{message}: less than {self.min_reduction:g}x, the pipeline does not fit")
+        else:
+            log.info(message)
 
 
 def route_lightning_logs() -> None:
