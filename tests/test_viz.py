@@ -1,4 +1,4 @@
-"""Drawing utilities: uint8 conversion, grasp rectangles, colour maps, grids, panels, PNG output."""
+"""Drawing: uint8 conversion, rectangles, colour maps and bars, panels, Fig. 4, non-finite inputs."""
 
 from __future__ import annotations
 
@@ -10,8 +10,19 @@ import pytest
 import torch
 
 from vergnet import viz
+from vergnet.models.vergnet import apply_curves
 
 GREEN, RED = (0, 255, 0), (255, 0, 0)
+LEGEND_H, PAD = 24, 4  # prediction_panel: the legend strip, then the grid's padding
+
+
+def lut(cmap: int) -> np.ndarray:
+    """OpenCV's colour map as 256 RGB rows: the independent reference for colours."""
+    bgr = cv2.applyColorMap(np.arange(256, dtype=np.uint8)[None], cmap)
+    return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)[0]
+
+
+VIRIDIS = lut(cv2.COLORMAP_VIRIDIS)
 
 
 def test_to_uint8_converts_floats_greys_and_channel_first():
@@ -29,6 +40,18 @@ def test_to_uint8_converts_floats_greys_and_channel_first():
     assert source[0, 0, 0] == 7  # a copy, not a view
     with pytest.raises(ValueError):
         viz.to_uint8(np.zeros((2, 2, 2)))
+
+
+def test_to_uint8_marks_non_finite_pixels():
+    image = np.full((3, 4, 3), 0.2, np.float32)
+    image[0, 0, 1] = np.nan
+    image[1, 2, 0] = np.inf
+    image[2, 3, 2] = -np.inf
+    out, bad = viz._to_uint8(image)
+    assert bad == 3
+    for y, x in ((0, 0), (1, 2), (2, 3)):
+        assert tuple(out[y, x]) == viz.NONFINITE_COLOR
+    assert tuple(out[0, 1]) == (51, 51, 51)  # the rest as usual
 
 
 def test_draw_grasps_paints_the_rectangle_edges():
@@ -60,23 +83,61 @@ def test_draw_grasps_accepts_an_empty_set_and_refuses_bad_rows():
         viz.draw_grasps(image, torch.zeros(2, 4))
 
 
+def test_non_finite_and_absurd_rectangles_are_skipped_and_counted():
+    good = [30.0, 20.0, 0.0, 20.0, 10.0]
+    rows = torch.tensor(
+        [
+            good,
+            [float("nan"), 20.0, 0.0, 20.0, 10.0],
+            [30.0, 20.0, float("inf"), 20.0, 10.0],
+            [7e11, 20.0, 0.0, 20.0, 10.0],  # issue 10 #4: an exploded network output
+            [30.0, 20.0, 0.0, 1e12, 10.0],
+            [30.0, -2e6, 0.0, 20.0, 10.0],
+            [30.0, 20.0, 1e12, 20.0, 10.0],  # a huge but finite angle is only an angle
+        ],
+        dtype=torch.float64,
+    )
+    kept, skipped = viz.drawable_grasps(rows)
+    assert skipped == 5 and kept.tolist() == [good, [30.0, 20.0, 1e12, 20.0, 10.0]]
+    image = np.zeros((50, 60, 3), np.uint8)
+    out = viz.draw_grasps(image, rows, GREEN, 1, RED)  # no cv2 error
+    assert np.array_equal(out, viz.draw_grasps(image, kept, GREEN, 1, RED))
+
+
 def test_colorize_maps_the_range_onto_the_colormap():
-    lut = cv2.cvtColor(
-        cv2.applyColorMap(np.arange(256, dtype=np.uint8)[None], cv2.COLORMAP_VIRIDIS),
-        cv2.COLOR_BGR2RGB,
-    )[0]
     values = np.array([[-1.0, 0.0, 0.5], [1.0, 3.0, np.nan]])
     out = viz.colorize(values, vmin=0.0, vmax=1.0)
     assert out.shape == (2, 3, 3) and out.dtype == np.uint8
-    assert tuple(out[0, 1]) == tuple(lut[0]) and tuple(out[1, 0]) == tuple(lut[255])
-    assert tuple(out[0, 2]) == tuple(lut[128])
-    assert tuple(out[0, 0]) == tuple(lut[0]) and tuple(out[1, 1]) == tuple(lut[255])  # clipped
-    assert tuple(out[1, 2]) == (0, 0, 0)  # NaN drawn black
+    assert tuple(out[0, 1]) == tuple(VIRIDIS[0]) and tuple(out[1, 0]) == tuple(VIRIDIS[255])
+    assert tuple(out[0, 2]) == tuple(VIRIDIS[128])
+    assert tuple(out[0, 0]) == tuple(VIRIDIS[0]) and tuple(out[1, 1]) == tuple(VIRIDIS[255])
+    assert tuple(out[1, 2]) == viz.NONFINITE_COLOR  # NaN marked
     auto = viz.colorize(torch.tensor([[2.0, 4.0]]), cmap="jet")  # default range: min..max
     jet = cv2.cvtColor(cv2.applyColorMap(np.uint8([[0, 255]]), cv2.COLORMAP_JET), cv2.COLOR_BGR2RGB)
     assert np.array_equal(auto, jet)
     with pytest.raises(ValueError):
         viz.colorize(values, cmap="magma")
+
+
+def test_colorize_survives_inf_and_huge_values():
+    values = np.array([[np.inf, -np.inf, 1e12], [-1e12, 0.0, np.nan]])
+    out = viz.colorize(values)  # auto range over the finite values: -1e12 .. 1e12
+    assert tuple(out[0, 0]) == tuple(out[0, 1]) == tuple(out[1, 2]) == viz.NONFINITE_COLOR
+    assert tuple(out[0, 2]) == tuple(VIRIDIS[255]) and tuple(out[1, 0]) == tuple(VIRIDIS[0])
+    assert tuple(out[1, 1]) == tuple(VIRIDIS[128])
+    extreme = viz.colorize(np.array([[-1e308, 1e308]]))  # the span overflows float64
+    assert extreme.shape == (1, 2, 3)
+    all_bad = viz.colorize(np.full((2, 2), np.nan))
+    assert (all_bad == viz.NONFINITE_COLOR).all()
+
+
+def test_colorbar_runs_from_vmax_at_the_top_to_vmin_at_the_bottom():
+    bar = viz.colorbar(256, 0.0, 1.0, "viridis")  # row r shows 1 - r / 255: colour 255 - r
+    assert bar.shape[0] == 256 and bar.dtype == np.uint8
+    for row in (0, 64, 127, 255):
+        assert tuple(bar[row, 10]) == tuple(VIRIDIS[255 - row])
+    text = bar[:, 20:]
+    assert (text < 100).all(axis=-1).any()  # dark tick labels next to the bar
 
 
 def test_image_grid_shape_and_placement():
@@ -94,16 +155,72 @@ def test_image_grid_shape_and_placement():
         viz.image_grid(images, labels=["only one"])
 
 
-def test_prediction_panel_lays_out_one_row():
-    h, w = 32, 40
-    maps = {
+def _maps(h: int, w: int) -> dict:
+    return {
         "quality": torch.rand(h, w),
         "angle": torch.rand(1, h, w) - 0.5,
         "opening": np.full((h, w), 30.0),
     }
+
+
+def test_prediction_panel_draws_truth_green_and_prediction_on_top():
+    h = w = 64
+    black = np.zeros((3, h, w), np.float32)
+    # Opening 20 along x and jaw 10 along y around (32, 44): edges at rows 39 and 49, the jaws
+    # at columns 22 and 42 (low in the tile: the label box covers its top-left corner).
+    shared = torch.tensor([[32.0, 44.0, 0.0, 20.0, 10.0]])
+    gt_only = torch.tensor([[44.0, 24.0, 0.0, 24.0, 12.0]])  # edges at rows 18, 30; columns 32, 56
+    panel = viz.prediction_panel(
+        black, **_maps(h, w), preds=shared, targets=torch.cat([shared, gt_only]), tile=64
+    )
+    image = panel[LEGEND_H + PAD : LEGEND_H + PAD + 64, PAD : PAD + 64]  # the input tile
+    assert tuple(image[30, 44]) == viz.GT_COLOR  # ground truth: green opening edge ...
+    assert tuple(image[24, 56]) == viz.GT_JAW_COLOR  # ... and a yellow jaw
+    assert tuple(image[39, 32]) == viz.PRED_COLOR  # where both overlap, the prediction is on top
+    assert tuple(image[49, 32]) == viz.PRED_COLOR and tuple(image[44, 42]) == viz.PRED_COLOR
+    assert tuple(image[44, 32]) == (0, 0, 0)  # inside: the black input
+    # The prediction is thicker: its edge covers the rows next to the ground truth's one.
+    assert tuple(image[38, 32]) == viz.PRED_COLOR or tuple(image[40, 32]) == viz.PRED_COLOR
+    assert tuple(image[29, 44]) != viz.GT_COLOR and tuple(image[31, 44]) != viz.GT_COLOR
+
+
+def test_prediction_panel_scales_tiles_and_rectangles_together():
+    h = w = 64
+    gt = torch.tensor([[32.0, 44.0, 0.0, 20.0, 10.0]])
+    panel = viz.prediction_panel(
+        np.zeros((h, w, 3)), **_maps(h, w), preds=torch.zeros(0, 5), targets=gt, tile=320
+    )
+    image = panel[LEGEND_H + PAD : LEGEND_H + PAD + 320, PAD : PAD + 320]
+    # x' = (x + 0.5) * 5 - 0.5: the edge at row 39 lands on row 197, column 32 on 162.
+    assert tuple(image[197, 162]) == viz.GT_COLOR and tuple(image[247, 162]) == viz.GT_COLOR
+    assert tuple(image[222, 112]) == viz.GT_JAW_COLOR  # jaw at column 22 -> 112
+    assert tuple(image[222, 162]) == (0, 0, 0)
+
+
+def test_prediction_panel_layout_colour_bars_and_legend():
+    h, w = 32, 40
     grasps = torch.tensor([[20.0, 16.0, 0.3, 12.0, 6.0]])
-    panel = viz.prediction_panel(torch.rand(3, h, w), **maps, preds=grasps, targets=grasps)
-    assert panel.shape == (h + 8, 4 * (w + 4) + 4, 3) and panel.dtype == np.uint8
+    maps = _maps(h, w)
+    panel = viz.prediction_panel(torch.rand(3, h, w), **maps, preds=grasps, targets=grasps, tile=80)
+    quality = viz.map_tile(maps["quality"], 0.0, 1.0, "viridis", "quality Q", 80)
+    angle = viz.map_tile(maps["angle"] * 180 / math.pi, -90, 90, "hsv", "angle", 80)
+    opening = viz.map_tile(maps["opening"], 0.0, 30.0, "jet", "opening", 80)
+    assert quality.shape[0] == 64 and quality.shape[1] > 80  # 80 px on the long side, plus a bar
+    # One row, each tile at its own width: input 80 px, then the three maps with their bars.
+    widths = [80, quality.shape[1], angle.shape[1], opening.shape[1]]
+    assert panel.shape == (LEGEND_H + 64 + 2 * PAD, sum(widths) + 5 * PAD, 3)
+    # The Q tile's colour bar: viridis from 1 (top) to 0 (bottom), right of the map.
+    bar_col = PAD + 80 + PAD + 80 + 10
+    top, bottom = LEGEND_H + PAD, LEGEND_H + PAD + 63
+    assert tuple(panel[top, bar_col]) == tuple(VIRIDIS[255])
+    assert tuple(panel[bottom, bar_col]) == tuple(VIRIDIS[0])
+    q_x = PAD + 80 + PAD
+    bar = panel[top : bottom + 1, q_x + 80 : q_x + quality.shape[1]]
+    assert np.array_equal(bar, viz.colorbar(64, 0.0, 1.0, "viridis"))  # the whole bar, ticks too
+    # The legend shows both rectangle colours.
+    legend = panel[:LEGEND_H]
+    for color in (viz.GT_COLOR, viz.GT_JAW_COLOR, viz.PRED_COLOR):
+        assert (legend == color).all(axis=-1).any()
     with_enhanced = viz.prediction_panel(
         np.random.rand(h, w, 3),
         **maps,
@@ -111,25 +228,41 @@ def test_prediction_panel_lays_out_one_row():
         targets=torch.zeros(0, 5),
         enhanced=np.random.rand(h, w, 3),
         title="VERGNet g=1.5",
+        tile=80,
     )
-    assert with_enhanced.shape[1] == 5 * (w + 4) + 4 and with_enhanced.shape[0] > h + 8
+    assert with_enhanced.shape[1] > panel.shape[1] and with_enhanced.shape[0] > panel.shape[0]
 
 
-def test_save_png_writes_rgb_in_the_right_channel_order(tmp_path):
-    red = np.zeros((4, 6, 3), np.uint8)
-    red[..., 0] = 255
-    path = viz.save_png(tmp_path / "sub" / "red.png", red)
-    back = cv2.imread(str(path))  # OpenCV reads BGR
-    assert back.shape == (4, 6, 3) and (back[..., 2] == 255).all() and (back[..., :2] == 0).all()
+def test_panels_survive_non_finite_and_exploded_outputs():
+    """Issue 10 #4: lr = 10 made outputs explode to ~7e11; drawing must not die in cv2."""
+    h = w = 32
+    outputs = {k: torch.full((1, 1, h, w), 7e11) for k in ("quality", "cos", "sin", "opening")}
+    outputs["quality"][0, 0, -4:, -4:] = float("nan")
+    outputs["opening"][0, 0, 5, 5] = float("inf")
+    outputs["enhanced"] = torch.full((1, 3, h, w), float("nan"))
+    preds = torch.tensor(
+        [[7e11, 7e11, 0.0, 7e11, 7e11], [float("nan")] * 5, [16.0, 16.0, 0.0, 10.0, 5.0]]
+    )
+    targets = torch.tensor([[16.0, 16.0, 1e12, 10.0, float("inf")]])
+    rgb = torch.rand(3, h, w)
+    panel = viz.output_panel(rgb, outputs, 0, preds, targets, 150.0)
+    assert panel.dtype == np.uint8 and panel.ndim == 3
+    # Without a title, only skipped rectangles make a title strip (it counts them).
+    plain = viz.output_panel(rgb, outputs, 0, preds[2:], targets[:0], 150.0)
+    assert plain.shape[1] == panel.shape[1] and panel.shape[0] > plain.shape[0]
+    assert viz.panel_title("img 3", 2, 1) == (
+        "img 3 | skipped 2 predicted and 1 ground-truth rectangles (non-finite or beyond 1e+06 px)"
+    )
+    assert viz.panel_title(None, 0, 0) == "" and viz.panel_title("a", 0, 0) == "a"
+    # Non-finite map pixels are white: the NaN corner of Q (bottom right).
+    q_tile = viz.map_tile(outputs["quality"][0, 0], 0.0, 1.0, "viridis", "", 64)
+    assert (q_tile[56:64, 56:64] == viz.NONFINITE_COLOR).all()
+    # The non-finite enhanced image and map pixels are white.
+    strip = viz.enhancement_strip(torch.rand(3, h, w), torch.full((24, h, w), float("nan")))
+    assert (strip == 255).all(axis=-1).mean() > 0.5
 
 
 def test_output_panel_matches_prediction_panel_on_extracted_maps():
-    import math
-
-    import torch
-
-    from vergnet.viz import output_panel, prediction_panel
-
     g = torch.Generator().manual_seed(0)
     outputs = {
         k: torch.rand(2, 1, 32, 32, generator=g) for k in ("quality", "cos", "sin", "opening")
@@ -137,7 +270,7 @@ def test_output_panel_matches_prediction_panel_on_extracted_maps():
     outputs["enhanced"] = torch.rand(2, 3, 32, 32, generator=g)
     rgb = torch.rand(2, 3, 32, 32, generator=g)
     pred = torch.tensor([[16.0, 16.0, 0.2, 10.0, 5.0]])
-    expected = prediction_panel(
+    expected = viz.prediction_panel(
         rgb[1].permute(1, 2, 0).numpy(),
         outputs["quality"][1, 0].numpy(),
         (0.5 * torch.atan2(outputs["sin"][1, 0], outputs["cos"][1, 0])).numpy(),
@@ -146,8 +279,76 @@ def test_output_panel_matches_prediction_panel_on_extracted_maps():
         pred,
         enhanced=outputs["enhanced"][1].permute(1, 2, 0).numpy(),
         title="x",
+        tile=96,
     )
-    got = output_panel(rgb[1], outputs, 1, pred, pred, 150.0, title="x")
-    assert got.shape == expected.shape and math.isclose(
-        float((got != expected).mean()), 0.0, abs_tol=1e-3
-    )
+    got = viz.output_panel(rgb[1], outputs, 1, pred, pred, 150.0, title="x", tile=96)
+    assert got.shape == expected.shape
+    assert float((got != expected).any(axis=-1).mean()) < 1e-3
+
+
+def test_apply_curves_steps_are_the_iterations_of_eq_8():
+    g = torch.Generator().manual_seed(3)
+    rgb = torch.rand(2, 3, 8, 8, generator=g) * 1.2 - 0.1  # slightly outside [0, 1]: clamped
+    curves = torch.rand(2, 24, 8, 8, generator=g) * 2 - 1
+    steps = apply_curves(rgb, curves, 8, return_steps=True)
+    assert isinstance(steps, list) and len(steps) == 9
+    assert torch.equal(steps[-1], apply_curves(rgb, curves, 8))  # exactly the normal output
+    f = rgb.clamp(0, 1)
+    assert torch.equal(steps[0], f)
+    for k in range(1, 9):  # k manual iterations of F_n = F + A_n F (1 - F)
+        a = curves[:, 3 * (k - 1) : 3 * k]
+        f = f + a * f * (1 - f)
+        torch.testing.assert_close(steps[k], f, rtol=0, atol=0)
+    shared = curves[:, :3]
+    shared_steps = apply_curves(rgb, shared, 4, return_steps=True)
+    assert len(shared_steps) == 5
+    f = rgb.clamp(0, 1)
+    for _ in range(4):
+        f = f + shared * f * (1 - f)
+    torch.testing.assert_close(shared_steps[-1], f, rtol=0, atol=0)
+
+
+def test_enhancement_strip_shows_every_iteration():
+    h = w = 16
+    rgb = torch.full((3, h, w), 0.1)
+    curves = torch.full((24, h, w), 0.5)
+    strip = viz.enhancement_strip(rgb, curves, tile=48)
+    body = strip[-(48 + PAD) : -PAD]  # below the title
+    assert strip.shape[1] == 9 * (48 + PAD) + PAD
+    means, f = [], 0.1
+    for _ in range(9):
+        means.append(f)
+        f = f + 0.5 * f * (1 - f)
+    for n, expected in enumerate(means):  # bottom-right corner of each tile: away from the label
+        x = PAD + n * (48 + PAD) + 40
+        assert abs(int(body[44, x, 0]) - round(expected * 255)) <= 1
+    with pytest.raises(ValueError, match="pass iterations"):
+        viz.enhancement_strip(rgb, curves[:3])
+    assert viz.enhancement_strip(rgb, curves[:3], iterations=8, tile=48).shape == strip.shape
+    with pytest.raises(ValueError, match="curves"):
+        viz.output_strip(rgb, {"quality": torch.zeros(1, 1, h, w)}, 0)
+
+
+def test_grid_heatmap_colours_each_cell_by_its_accuracy():
+    acc = np.array([[0.0, 0.5, 1.0], [0.25, np.nan, 0.75]])
+    image = viz.grid_heatmap(acc, [0.25, 0.3], [20, 25, 30], cell=64)
+    assert image.dtype == np.uint8 and image.shape[0] >= 2 * 64
+    # Find the cell block: the top-left cell is viridis(0) near its corner (away from the text).
+    mask = (image == VIRIDIS[0]).all(axis=-1)
+    ys, xs = np.nonzero(mask)
+    y0, x0 = ys.min(), xs.min()
+    for (i, j), value in np.ndenumerate(acc):
+        pixel = tuple(image[y0 + i * 64 + 3, x0 + j * 64 + 3])
+        expected = viz.NONFINITE_COLOR if np.isnan(value) else tuple(VIRIDIS[round(value * 255)])
+        assert pixel == expected, (i, j)
+    with pytest.raises(ValueError, match="thresholds"):
+        viz.grid_heatmap(acc, [0.25], [20, 25, 30])
+    assert viz.grid_heatmap([[0.5, 0.6]], [0.25], [20, 30]).ndim == 3  # a single IoU row
+
+
+def test_save_png_writes_rgb_in_the_right_channel_order(tmp_path):
+    red = np.zeros((4, 6, 3), np.uint8)
+    red[..., 0] = 255
+    path = viz.save_png(tmp_path / "sub" / "red.png", red)
+    back = cv2.imread(str(path))  # OpenCV reads BGR
+    assert back.shape == (4, 6, 3) and (back[..., 2] == 255).all() and (back[..., :2] == 0).all()

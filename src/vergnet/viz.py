@@ -1,12 +1,25 @@
-"""Drawing: grasp rectangles, colour-mapped maps, image grids and prediction panels (the one place).
+"""Drawing: grasp rectangles, colour-mapped maps with colour bars, grids and panels (the one place).
 
 Everything returns ``uint8`` RGB arrays ``(H, W, 3)``; inputs may be numpy arrays or torch tensors
 (on any device), float in [0, 1] or uint8, ``(H, W)``, ``(H, W, 1|3)`` or channel-first
 ``(1|3, H, W)``. Only OpenCV is needed (no matplotlib). ``save_png`` converts to OpenCV's BGR.
+
+One colour convention everywhere (dataset previews, evaluation panels, wandb):
+
+- ground truth: green opening edges with yellow jaw edges (where the fingers are), thin;
+- prediction: magenta, drawn ON TOP of the ground truth and thicker (its jaw edges thicker still);
+- negative rectangles (dataset previews): red;
+- non-finite pixels (NaN / inf) of images and maps: white, counted in the tile's label.
+
+Drawing never passes a non-finite or absurd value to OpenCV (issue 10 #4: an exploded network
+output of ~7e11 px once killed a panel with an unrelated cv2 error). Rectangles with a NaN / inf
+value, or a centre, opening or jaw beyond ``MAX_COORD`` px, are skipped; the panels count them in
+their title ("skipped 3 predicted rectangles ..."), ``drawable_grasps`` returns the count.
 """
 
 from __future__ import annotations
 
+import logging
 import math
 from pathlib import Path
 
@@ -16,9 +29,19 @@ import torch
 
 from vergnet.grasp import grasps_to_corners
 
+log = logging.getLogger(__name__)
+
 GREEN = (0, 200, 0)
 RED = (230, 0, 0)
 YELLOW = (255, 220, 0)
+MAGENTA = (255, 0, 255)
+WHITE = (255, 255, 255)
+GT_COLOR, GT_JAW_COLOR = GREEN, YELLOW  # as in docs/figures/samples.jpg
+PRED_COLOR = MAGENTA
+NEGATIVE_COLOR = RED
+NONFINITE_COLOR = WHITE  # in no colour map used here (viridis, jet, hsv)
+MAX_COORD = 1e6  # px: rectangles beyond this are not drawn (cv2 needs int32 fixed-point corners)
+DEFAULT_TILE = 320  # px: the long side of each panel tile
 COLORMAPS = {"viridis": cv2.COLORMAP_VIRIDIS, "hsv": cv2.COLORMAP_HSV, "jet": cv2.COLORMAP_JET}
 _SUBPIXEL = 4  # cv2 drawing shift: corners are placed to 1/16 px
 _FONT = cv2.FONT_HERSHEY_SIMPLEX
@@ -30,12 +53,8 @@ def _numpy(array) -> np.ndarray:
     return np.asarray(array)
 
 
-def to_uint8(image) -> np.ndarray:
-    """An image -> ``(H, W, 3)`` uint8 RGB (a copy).
-
-    Accepts float (values in [0, 1], clipped) or uint8, shaped ``(H, W)``, ``(H, W, 1)``,
-    ``(H, W, 3)`` or channel-first ``(1, H, W)`` / ``(3, H, W)``; numpy or torch.
-    """
+def _to_uint8(image) -> tuple[np.ndarray, int]:
+    """``to_uint8`` and the number of pixels with a non-finite value (marked NONFINITE_COLOR)."""
     array = _numpy(image)
     if array.ndim == 3 and array.shape[0] in (1, 3) and array.shape[-1] not in (1, 3):
         array = np.moveaxis(array, 0, -1)
@@ -48,13 +67,31 @@ def to_uint8(image) -> np.ndarray:
             f"expected an (H, W), (H, W, 3) or (3, H, W) image, got shape {array.shape}"
         )
     if array.dtype == np.uint8:
-        return np.ascontiguousarray(array).copy()
+        return np.ascontiguousarray(array).copy(), 0
     if array.dtype == np.bool_:
-        return array.astype(np.uint8) * 255
+        return array.astype(np.uint8) * 255, 0
     if not np.issubdtype(array.dtype, np.floating):
         raise ValueError(f"expected a float image in [0, 1] or uint8, got dtype {array.dtype}")
-    array = np.nan_to_num(array.astype(np.float32), nan=0.0)
-    return np.ascontiguousarray(np.clip(np.rint(array * 255), 0, 255).astype(np.uint8))
+    array = array.astype(np.float32)
+    bad = ~np.isfinite(array).all(axis=-1)
+    out = np.clip(np.rint(np.nan_to_num(array, nan=0.0, posinf=1.0, neginf=0.0) * 255), 0, 255)
+    out = np.ascontiguousarray(out.astype(np.uint8))
+    out[bad] = NONFINITE_COLOR
+    return out, int(bad.sum())
+
+
+def to_uint8(image) -> np.ndarray:
+    """An image -> ``(H, W, 3)`` uint8 RGB (a copy).
+
+    Accepts float (values in [0, 1], clipped) or uint8, shaped ``(H, W)``, ``(H, W, 1)``,
+    ``(H, W, 3)`` or channel-first ``(1, H, W)`` / ``(3, H, W)``; numpy or torch. Pixels with a
+    NaN / inf channel are painted ``NONFINITE_COLOR``.
+    """
+    return _to_uint8(image)[0]
+
+
+# --------------------------------------------------------------------------------------------
+# Grasp rectangles
 
 
 def _grasp_rows(grasps) -> torch.Tensor:
@@ -68,6 +105,25 @@ def _grasp_rows(grasps) -> torch.Tensor:
     return rows.reshape(-1, 5)
 
 
+def drawable_grasps(grasps) -> tuple[torch.Tensor, int]:
+    """(the rows that can be drawn ``Tensor[K, 5]`` float64, how many were skipped).
+
+    A row is skipped when any value is NaN / inf, or its centre, opening or jaw is beyond
+    ``MAX_COORD`` px in absolute value.
+    """
+    rows = _grasp_rows(grasps)
+    ok = torch.isfinite(rows).all(dim=1) & (rows[:, [0, 1, 3, 4]].abs() <= MAX_COORD).all(dim=1)
+    return rows[ok], int((~ok).sum())
+
+
+def scale_grasps(grasps, factor: float) -> torch.Tensor:
+    """Rows in the pixels of an image resized by ``factor`` (pixel centres at integers)."""
+    rows = _grasp_rows(grasps).clone()
+    rows[:, :2] = (rows[:, :2] + 0.5) * factor - 0.5
+    rows[:, 3:] = rows[:, 3:] * factor
+    return rows
+
+
 def draw_grasps(
     image,
     grasps,
@@ -79,10 +135,13 @@ def draw_grasps(
 
     ``grasps``: ``[N, 5]`` rows (x, y, angle, opening, jaw), Tensor or ndarray. The opening edges
     (p0->p1, p2->p3) are drawn in ``color``; the jaw edges (p1->p2, p3->p0), where the fingers
-    are, in ``jaw_color`` (default: ``color``, one pixel thicker).
+    are, in ``jaw_color`` (default: ``color``, one pixel thicker). Rows ``drawable_grasps``
+    rejects are skipped (and logged).
     """
     canvas = to_uint8(image)
-    rows = _grasp_rows(grasps)
+    rows, skipped = drawable_grasps(grasps)
+    if skipped:
+        log.warning(f"draw_grasps: skipped {skipped} non-finite or absurd rectangle(s)")
     if rows.shape[0] == 0:
         return canvas
     corners = grasps_to_corners(rows).numpy()
@@ -90,27 +149,42 @@ def draw_grasps(
     jaw_thickness = thickness if jaw_color is not None else thickness + 1
     jaw_color = color if jaw_color is None else jaw_color
     for rect in fixed:
-        for i, j in ((0, 1), (2, 3)):
-            cv2.line(
-                canvas,
-                tuple(map(int, rect[i])),
-                tuple(map(int, rect[j])),
-                color,
-                thickness,
-                cv2.LINE_8,
-                _SUBPIXEL,
-            )
-        for i, j in ((1, 2), (3, 0)):
-            cv2.line(
-                canvas,
-                tuple(map(int, rect[i])),
-                tuple(map(int, rect[j])),
-                jaw_color,
-                jaw_thickness,
-                cv2.LINE_8,
-                _SUBPIXEL,
-            )
+        for (i, j), col, width in (
+            ((0, 1), color, thickness),
+            ((2, 3), color, thickness),
+            ((1, 2), jaw_color, jaw_thickness),
+            ((3, 0), jaw_color, jaw_thickness),
+        ):
+            p, q = tuple(map(int, rect[i])), tuple(map(int, rect[j]))
+            cv2.line(canvas, p, q, col, width, cv2.LINE_8, _SUBPIXEL)
     return canvas
+
+
+def draw_truth_and_prediction(image, preds, targets, thickness: int = 1) -> np.ndarray:
+    """The convention: ground truth (green, yellow jaws, ``thickness``) under the predictions
+    (magenta, ``thickness + 1``, jaws ``thickness + 2``) -> uint8 RGB."""
+    canvas = draw_grasps(image, targets, GT_COLOR, thickness, jaw_color=GT_JAW_COLOR)
+    return draw_grasps(canvas, preds, PRED_COLOR, thickness + 1)
+
+
+# --------------------------------------------------------------------------------------------
+# Maps and colour bars
+
+
+def _map2d(map2d) -> np.ndarray:
+    array = _numpy(map2d).astype(np.float64)
+    while array.ndim > 2 and array.shape[0] == 1:  # (1, H, W), (1, 1, H, W)
+        array = array[0]
+    if array.ndim == 3 and array.shape[-1] == 1:  # (H, W, 1)
+        array = array[..., 0]
+    if array.ndim != 2:
+        raise ValueError(f"expected a 2-D map, got shape {_numpy(map2d).shape}")
+    return array
+
+
+def _finite_range(array: np.ndarray, default=(0.0, 1.0)) -> tuple[float, float]:
+    finite = array[np.isfinite(array)]
+    return (float(finite.min()), float(finite.max())) if finite.size else default
 
 
 def colorize(
@@ -120,39 +194,102 @@ def colorize(
 
     ``map2d``: ``(H, W)`` (or ``(1, H, W)`` / ``(H, W, 1)``), numpy or torch. Values are scaled from
     [vmin, vmax] (default: the finite min / max) to the colour map's range and clipped; NaN / inf
-    pixels are drawn black. ``cmap``: "viridis", "hsv" (for angles: cyclic) or "jet".
+    pixels are painted ``NONFINITE_COLOR``. ``cmap``: "viridis", "hsv" (cyclic, for angles), "jet".
     """
     if cmap not in COLORMAPS:
         raise ValueError(f"cmap must be one of {sorted(COLORMAPS)}, got {cmap!r}")
-    array = _numpy(map2d).astype(np.float64)
-    while array.ndim > 2 and array.shape[0] == 1:  # (1, H, W), (1, 1, H, W)
-        array = array[0]
-    if array.ndim == 3 and array.shape[-1] == 1:  # (H, W, 1)
-        array = array[..., 0]
-    if array.ndim != 2:
-        raise ValueError(f"expected a 2-D map, got shape {_numpy(map2d).shape}")
+    array = _map2d(map2d)
     finite = np.isfinite(array)
-    if vmin is None:
-        vmin = float(array[finite].min()) if finite.any() else 0.0
-    if vmax is None:
-        vmax = float(array[finite].max()) if finite.any() else 1.0
-    low, high = float(vmin), float(vmax)
-    scaled = (np.where(finite, array, low) - low) / (high - low if high > low else 1.0)
-    index = np.clip(np.rint(scaled * 255), 0, 255).astype(np.uint8)
+    low, high = _finite_range(array)
+    low = low if vmin is None else float(vmin)
+    high = high if vmax is None else float(vmax)
+    if not (math.isfinite(low) and math.isfinite(high)):
+        raise ValueError(f"colorize: the range must be finite, got [{low}, {high}]")
+    span = high - low if high > low else 1.0
+    with np.errstate(over="ignore", invalid="ignore"):  # a +-1e308 range overflows the span
+        scaled = np.nan_to_num((np.where(finite, array, low) - low) / span, nan=0.0)
+    index = np.rint(np.clip(scaled, 0.0, 1.0) * 255).astype(np.uint8)
     rgb = cv2.cvtColor(cv2.applyColorMap(index, COLORMAPS[cmap]), cv2.COLOR_BGR2RGB)
-    rgb[~finite] = 0
+    rgb[~finite] = NONFINITE_COLOR
     return rgb
 
 
+def _text_size(text: str, scale: float) -> tuple[int, int]:
+    (width, height), base = cv2.getTextSize(text, _FONT, scale, 1)
+    return width, height + base
+
+
+def _fmt(value: float) -> str:
+    return f"{value:.3g}" if abs(value) < 1e4 else f"{value:.1e}"
+
+
+def colorbar(height: int, vmin: float, vmax: float, cmap: str, ticks: int = 5) -> np.ndarray:
+    """A vertical colour bar with tick labels -> uint8 RGB ``(height, W, 3)``, white background.
+
+    The bar runs from ``vmax`` (top row) to ``vmin`` (bottom row) in column range [4, 18).
+    """
+    bar_w, margin, scale = 14, 4, max(0.35, height / 700)
+    values = np.linspace(vmax, vmin, max(2, ticks))
+    labels = [_fmt(float(v)) for v in values]
+    text_w = max(_text_size(t, scale)[0] for t in labels)
+    strip = np.full((height, margin + bar_w + 4 + text_w + margin, 3), 255, np.uint8)
+    column = np.linspace(vmax, vmin, height)[:, None].repeat(bar_w, axis=1)
+    strip[:, margin : margin + bar_w] = colorize(column, vmin, vmax, cmap)
+    text_h = _text_size("0", scale)[1]
+    for value, text in zip(values, labels):
+        frac = (vmax - value) / (vmax - vmin) if vmax > vmin else 0.0
+        y = int(round(frac * (height - 1)))
+        cv2.line(strip, (margin + bar_w, y), (margin + bar_w + 3, y), (0, 0, 0), 1)
+        baseline = int(np.clip(y + text_h // 2, text_h, height - 2))
+        cv2.putText(
+            strip, text, (margin + bar_w + 4, baseline), _FONT, scale, (0, 0, 0), 1, cv2.LINE_AA
+        )
+    return strip
+
+
 def _label(tile: np.ndarray, text: str) -> None:
-    """Write ``text`` in the tile's top-left corner, white on a dark box (in place)."""
+    """Write ``text`` (lines split at "\\n") in the tile's top-left corner, white on a dark box."""
     scale = max(0.35, min(tile.shape[:2]) / 500)
-    weight = 1
-    (width, height), base = cv2.getTextSize(text, _FONT, scale, weight)
-    cv2.rectangle(
-        tile, (0, 0), (min(width + 6, tile.shape[1]), height + base + 6), (20, 20, 20), -1
-    )
-    cv2.putText(tile, text, (3, height + 3), _FONT, scale, (255, 255, 255), weight, cv2.LINE_AA)
+    y = 0
+    for line in text.split("\n"):
+        (width, height), base = cv2.getTextSize(line, _FONT, scale, 1)
+        box = (min(width + 6, tile.shape[1]), y + height + base + 6)
+        cv2.rectangle(tile, (0, y), box, (20, 20, 20), -1)
+        cv2.putText(tile, line, (3, y + height + 3), _FONT, scale, (255, 255, 255), 1, cv2.LINE_AA)
+        y += height + base + 6
+
+
+def _resize(image: np.ndarray, factor: float, nearest: bool) -> np.ndarray:
+    if factor == 1.0:
+        return image
+    h, w = image.shape[:2]
+    size = (max(1, int(round(w * factor))), max(1, int(round(h * factor))))
+    flags = cv2.INTER_NEAREST if nearest else cv2.INTER_LINEAR
+    return cv2.resize(image, size, interpolation=flags)
+
+
+def map_tile(
+    map2d, vmin: float, vmax: float, cmap: str, name: str, tile: int = DEFAULT_TILE
+) -> np.ndarray:
+    """A colour-mapped map scaled to ``tile`` px (nearest: pixels stay honest), labelled with
+    ``name`` and its data range, a colour bar on the right -> uint8 RGB.
+
+    Values outside [vmin, vmax] are clipped (the label's data range shows by how much); NaN / inf
+    pixels are ``NONFINITE_COLOR`` and counted in the label.
+    """
+    array = _map2d(map2d)
+    bad = int((~np.isfinite(array)).sum())
+    low, high = _finite_range(array, (float("nan"), float("nan")))
+    body = _resize(colorize(array, vmin, vmax, cmap), tile / max(array.shape), nearest=True)
+    text = f"{name}  data {_fmt(low)}..{_fmt(high)}" if bad < array.size else f"{name}"
+    if bad:
+        text += f"\n{bad} non-finite px (white)"
+    _label(body, text)
+    return np.concatenate([body, colorbar(body.shape[0], vmin, vmax, cmap)], axis=1)
+
+
+# --------------------------------------------------------------------------------------------
+# Layout
 
 
 def image_grid(
@@ -189,6 +326,22 @@ def image_grid(
     return grid
 
 
+def image_row(images: list, pad: int = 4, background: int = 255) -> np.ndarray:
+    """Images side by side, each at its own width, top-aligned -> uint8 RGB
+    ``(Hmax + 2 pad, sum(W) + (n + 1) pad, 3)``."""
+    if not images:
+        raise ValueError("image_row needs at least one image")
+    tiles = [to_uint8(image) for image in images]
+    height = max(t.shape[0] for t in tiles) + 2 * pad
+    width = sum(t.shape[1] for t in tiles) + (len(tiles) + 1) * pad
+    row = np.full((height, width, 3), background, np.uint8)
+    x = pad
+    for tile in tiles:
+        row[pad : pad + tile.shape[0], x : x + tile.shape[1]] = tile
+        x += tile.shape[1] + pad
+    return row
+
+
 def add_title(image, title: str) -> np.ndarray:
     """Put a white strip with ``title`` above ``image`` -> uint8 RGB."""
     body = to_uint8(image)
@@ -197,6 +350,40 @@ def add_title(image, title: str) -> np.ndarray:
     strip = np.full((height + base + 10, body.shape[1], 3), 255, np.uint8)
     cv2.putText(strip, title, (5, height + 5), _FONT, scale, (0, 0, 0), 1, cv2.LINE_AA)
     return np.concatenate([strip, body], axis=0)
+
+
+def legend_strip(width: int, thickness: int = 1) -> np.ndarray:
+    """A white strip explaining the rectangle colours -> uint8 RGB ``(24, width, 3)``: a ground-truth
+    swatch (green, yellow jaw) at x in [8, 40), a prediction swatch (magenta) after its text."""
+    strip = np.full((24, max(width, 1), 3), 255, np.uint8)
+    scale = 0.45
+    x = 8
+    for color, jaw, text in (
+        (GT_COLOR, GT_JAW_COLOR, "ground truth (yellow: jaws)"),
+        (PRED_COLOR, PRED_COLOR, "prediction (on top)"),
+    ):
+        width_px = thickness if color == GT_COLOR else thickness + 1
+        cv2.line(strip, (x, 12), (x + 26, 12), color, width_px + 1)
+        cv2.line(strip, (x + 28, 5), (x + 28, 19), jaw, width_px + 1)
+        cv2.putText(strip, text, (x + 36, 17), _FONT, scale, (0, 0, 0), 1, cv2.LINE_AA)
+        x += 36 + _text_size(text, scale)[0] + 20
+    return strip
+
+
+# --------------------------------------------------------------------------------------------
+# Panels
+
+
+def _image_tile(image, preds, targets, name: str, tile: int) -> np.ndarray:
+    body, bad = _to_uint8(image)
+    factor = tile / max(body.shape[:2])
+    body = _resize(body, factor, nearest=False)
+    thickness = max(1, int(round(tile / 256)))
+    body = draw_truth_and_prediction(
+        body, scale_grasps(preds, factor), scale_grasps(targets, factor), thickness
+    )
+    _label(body, name + (f"\n{bad} non-finite px (white)" if bad else ""))
+    return body
 
 
 def prediction_panel(
@@ -209,56 +396,177 @@ def prediction_panel(
     enhanced=None,
     title: str | None = None,
     opening_max: float | None = None,
+    tile: int = DEFAULT_TILE,
 ) -> np.ndarray:
-    """One row of panels, as the paper's Fig. 7/8 -> uint8 RGB.
+    """One row of tiles, as the paper's Fig. 7/8 -> uint8 RGB (title, legend, then the row).
 
-    Panels: the (darkened) input with predicted grasps in green and ground truth in red; the
-    enhanced image when given (with the same rectangles); the quality map Q in [0, 1]; the angle
-    map (radians, cyclic colours over [-pi/2, pi/2)); the opening map (px, from 0 to
-    ``opening_max``, default its maximum). All maps ``(H, W)`` numpy or torch; grasps ``[N, 5]``.
+    Tiles, each ``tile`` px on its long side: the model's (dark) input and, when given, its
+    enhanced image, both with ground truth and predictions (see the module's colour convention);
+    then, each with a colour bar, the quality map Q (raw network output shown over [0, 1]), the
+    angle map (degrees over [-90, 90), cyclic colours) and the opening map (px, from 0 (or its
+    minimum when negative) to ``opening_max``, default its finite maximum). Images ``(H, W, 3)`` / ``(3, H, W)`` in [0, 1],
+    maps ``(H, W)`` (angle in radians), numpy or torch; grasps ``[N, 5]`` in the maps' pixels.
+    Rectangles that cannot be drawn are skipped and counted in the title.
     """
-
-    def with_grasps(image):
-        return draw_grasps(draw_grasps(image, targets, RED, 1), preds, GREEN, 1, jaw_color=YELLOW)
-
-    panels = [with_grasps(rgb_dark)]
-    labels = ["input + grasps"]
+    pred_rows, pred_skipped = drawable_grasps(preds)
+    target_rows, target_skipped = drawable_grasps(targets)
+    tiles = [_image_tile(rgb_dark, pred_rows, target_rows, "input (dark)", tile)]
     if enhanced is not None:
-        panels.append(with_grasps(enhanced))
-        labels.append("enhanced")
-    opening_np = _numpy(opening).astype(np.float64)
-    top = opening_max if opening_max is not None else max(float(np.nanmax(opening_np)), 1e-6)
-    panels += [
-        colorize(quality, 0.0, 1.0, "viridis"),
-        colorize(angle, -math.pi / 2, math.pi / 2, "hsv"),
-        colorize(opening_np, 0.0, top, "jet"),
+        tiles.append(_image_tile(enhanced, pred_rows, target_rows, "enhanced", tile))
+    opening_np = _map2d(opening)
+    low, high = _finite_range(opening_np)
+    bottom = min(0.0, low)  # 0 px, unless an untrained network predicts negative openings
+    top = float(opening_max) if opening_max is not None else max(high, bottom + 1e-6)
+    tiles += [
+        map_tile(quality, 0.0, 1.0, "viridis", "quality Q", tile),
+        map_tile(_map2d(angle) * (180.0 / math.pi), -90.0, 90.0, "hsv", "angle (deg)", tile),
+        map_tile(opening_np, bottom, top, "jet", "opening (px)", tile),
     ]
-    labels += ["quality", "angle", f"opening (0-{top:.0f} px)"]
-    grid = image_grid(panels, ncols=len(panels), labels=labels)
-    return add_title(grid, title) if title else grid
+    grid = image_row(tiles)
+    grid = np.concatenate([legend_strip(grid.shape[1]), grid], axis=0)
+    text = panel_title(title, pred_skipped, target_skipped)
+    return add_title(grid, text) if text else grid
+
+
+def panel_title(title: str | None, pred_skipped: int, target_skipped: int) -> str:
+    """A panel's title: ``title`` and, when any were skipped, the count of undrawn rectangles."""
+    parts = [title] if title else []
+    if pred_skipped or target_skipped:
+        parts.append(
+            f"skipped {pred_skipped} predicted and {target_skipped} ground-truth rectangles "
+            f"(non-finite or beyond {MAX_COORD:.0e} px)"
+        )
+    return " | ".join(parts)
 
 
 def output_panel(
-    rgb_dark, outputs: dict, index: int, preds, targets, opening_scale: float, title=None
+    rgb_dark,
+    outputs: dict,
+    index: int,
+    preds,
+    targets,
+    opening_scale: float,
+    title: str | None = None,
+    tile: int = DEFAULT_TILE,
 ) -> np.ndarray:
-    """``prediction_panel`` for sample ``index`` of a batch of network outputs.
+    """``prediction_panel`` for sample ``index`` of a batch of network outputs -> uint8 RGB.
 
-    rgb_dark: Tensor[3, H, W] in [0, 1]; outputs: the model's dict ("quality", "cos", "sin",
-    "opening" Tensor[B, 1, H, W], optional "enhanced" Tensor[B, 3, H, W]); the angle is
-    atan2(sin, cos) / 2 and the opening is scaled back to pixels with ``opening_scale``.
+    rgb_dark: Tensor[3, H, W] in [0, 1] (that sample's dark input); outputs: the model's dict
+    ("quality", "cos", "sin", "opening" Tensor[B, 1, H, W], optional "enhanced" Tensor[B, 3, H, W]);
+    the maps come from ``MapsHead.maps`` (angle = atan2(sin, cos) / 2, opening in px through
+    ``opening_scale``). preds / targets: ``[N, 5]`` grasps in input pixels.
     """
-    o = {k: v[index].detach().float().cpu() for k, v in outputs.items()}
-    enhanced = o["enhanced"].permute(1, 2, 0) if "enhanced" in o else None
+    from vergnet.heads import HEADS  # lazy: the data CLIs draw without the model code
+
+    maps = HEADS["maps"].maps(outputs, index, opening_scale)
+    enhanced = outputs.get("enhanced")
     return prediction_panel(
-        rgb_dark.detach().cpu().permute(1, 2, 0),
-        o["quality"][0],
-        0.5 * torch.atan2(o["sin"][0], o["cos"][0]),
-        o["opening"][0] * opening_scale,
+        _numpy(rgb_dark),
+        maps["quality"],
+        maps["angle"],
+        maps["opening"],
         preds,
         targets,
-        enhanced=enhanced,
+        enhanced=None if enhanced is None else _numpy(enhanced[index].float()),
         title=title,
+        tile=tile,
     )
+
+
+def enhancement_strip(
+    rgb_dark,
+    curves,
+    iterations: int | None = None,
+    title: str | None = None,
+    tile: int = 200,
+) -> np.ndarray:
+    """The paper's Fig. 4: the image after each curve iteration, F_0 (input) .. F_n -> uint8 RGB.
+
+    rgb_dark: Tensor[3, H, W] in [0, 1]; curves: that sample's curve maps Tensor[3 n, H, W] (or
+    [3, H, W] for a shared curve, then ``iterations`` is required). Each tile is labelled with
+    its iteration and mean intensity; non-finite pixels are white and counted.
+    """
+    from vergnet.models.vergnet import apply_curves  # lazy, as above
+
+    rgb = torch.as_tensor(_numpy(rgb_dark)).float()
+    maps = torch.as_tensor(_numpy(curves)).float()
+    if rgb.ndim != 3 or rgb.shape[0] != 3 or maps.ndim != 3 or maps.shape[1:] != rgb.shape[1:]:
+        raise ValueError(
+            f"enhancement_strip: rgb_dark must be [3, H, W] and curves [3n, H, W] of the same "
+            f"H, W, got {tuple(rgb.shape)} and {tuple(maps.shape)}"
+        )
+    if iterations is None:
+        if maps.shape[0] == 3:
+            raise ValueError("curves has 3 channels (a shared curve): pass iterations")
+        iterations = maps.shape[0] // 3
+    steps = apply_curves(rgb[None], maps[None], iterations, return_steps=True)
+    tiles = []
+    for n, step in enumerate(steps):
+        body, bad = _to_uint8(step[0])
+        body = _resize(body, tile / max(body.shape[:2]), nearest=False)
+        mean = float(torch.nanmean(step))
+        text = ("F0 input" if n == 0 else f"F{n}") + f"  mean {mean:.2f}"
+        _label(body, text + (f"\n{bad} non-finite px" if bad else ""))
+        tiles.append(body)
+    grid = image_grid(tiles, ncols=len(tiles))
+    head = f"{title} | " if title else ""
+    return add_title(grid, f"{head}enhancement after each of {iterations} curve iterations (Eq. 7)")
+
+
+def output_strip(
+    rgb_dark, outputs: dict, index: int, iterations: int | None = None, title: str | None = None
+) -> np.ndarray:
+    """``enhancement_strip`` for sample ``index`` of a batch of outputs holding "curves"."""
+    if "curves" not in outputs:
+        raise ValueError(
+            "output_strip: outputs has no 'curves' (run the model with rgb_dark to get them)"
+        )
+    return enhancement_strip(rgb_dark, outputs["curves"][index], iterations, title)
+
+
+def grid_heatmap(
+    accuracy, iou_thresholds, angle_thresholds, title: str | None = None, cell: int = 64
+) -> np.ndarray:
+    """The IoU x angle accuracy grid (paper Fig. 10/11) as a picture -> uint8 RGB.
+
+    accuracy: ``[len(iou_thresholds), len(angle_thresholds)]`` fractions in [0, 1] (row i: IoU >
+    iou_thresholds[i], column j: angle < angle_thresholds[j] degrees); each cell is coloured
+    (viridis over [0, 1], a colour bar on the right) and shows its value; a non-finite cell is
+    white and reads "n/a".
+    """
+    acc = np.asarray(_numpy(accuracy), dtype=np.float64)
+    if acc.shape != (len(iou_thresholds), len(angle_thresholds)):
+        raise ValueError(
+            f"grid_heatmap: accuracy is {acc.shape}, thresholds give "
+            f"({len(iou_thresholds)}, {len(angle_thresholds)})"
+        )
+    body = _resize(colorize(acc, 0.0, 1.0, "viridis"), cell, nearest=True)
+    scale = cell / 130
+    for i in range(acc.shape[0]):
+        for j in range(acc.shape[1]):
+            value = acc[i, j]
+            text = f"{value:.2f}" if math.isfinite(value) else "n/a"
+            dark = not math.isfinite(value) or value > 0.6  # viridis is light at the top
+            w, h = _text_size(text, scale)
+            org = (j * cell + (cell - w) // 2, i * cell + (cell + h) // 2)
+            color = (0, 0, 0) if dark else (255, 255, 255)
+            cv2.putText(body, text, org, _FONT, scale, color, 1, cv2.LINE_AA)
+    left_labels = [f"IoU>{_fmt(float(t))}" for t in iou_thresholds]
+    top_labels = [f"<{_fmt(float(t))}deg" for t in angle_thresholds]
+    left_w = max(_text_size(t, scale)[0] for t in left_labels) + 8
+    top_h = _text_size("0", scale)[1] + 8
+    canvas = np.full((top_h + body.shape[0], left_w + body.shape[1], 3), 255, np.uint8)
+    canvas[top_h:, left_w:] = body
+    for i, text in enumerate(left_labels):
+        y = top_h + i * cell + (cell + _text_size(text, scale)[1]) // 2
+        cv2.putText(canvas, text, (4, y), _FONT, scale, (0, 0, 0), 1, cv2.LINE_AA)
+    for j, text in enumerate(top_labels):
+        x = left_w + j * cell + (cell - _text_size(text, scale)[0]) // 2
+        cv2.putText(canvas, text, (x, top_h - 6), _FONT, scale, (0, 0, 0), 1, cv2.LINE_AA)
+    bar = colorbar(body.shape[0], 0.0, 1.0, "viridis")
+    bar = np.concatenate([np.full((top_h, bar.shape[1], 3), 255, np.uint8), bar], axis=0)
+    out = np.concatenate([canvas, bar], axis=1)
+    return add_title(out, title) if title else out
 
 
 def save_png(path: str | Path, image_rgb_uint8) -> Path:

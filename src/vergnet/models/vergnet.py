@@ -16,13 +16,17 @@ from torch import Tensor, nn
 from vergnet.models.blocks import CBL, TCBL, CAResidualBlock, check_input, split_maps
 
 
-def apply_curves(rgb: Tensor, curves: Tensor, iterations: int) -> Tensor:
+def apply_curves(
+    rgb: Tensor, curves: Tensor, iterations: int, return_steps: bool = False
+) -> Tensor | list[Tensor]:
     """Zero-DCE light-enhancement curve, paper Eq. 7-8.
 
     rgb: Tensor[B, 3, H, W] in [0, 1] (the low-light image, F_0).
     curves: Tensor[B, 3 * iterations, H, W] (one map A_n per iteration, Zero-DCE) or
         Tensor[B, 3, H, W] (one map shared by all iterations, Zero-DCE++); values in [-1, 1].
-    Returns F_iterations: Tensor[B, 3, H, W], with F_n = F_{n-1} + A_n * F_{n-1} * (1 - F_{n-1}).
+    Returns F_iterations: Tensor[B, 3, H, W], with F_n = F_{n-1} + A_n * F_{n-1} * (1 - F_{n-1});
+    with ``return_steps`` the list [F_0, F_1, ..., F_iterations] (iterations + 1 tensors, F_0 the
+    clamped input, the last one identical to the default output): the paper's Fig. 4.
 
     With |A| <= 1 each step maps [0, 1] into [0, 1] (it is a monotone quadratic fixing 0 and 1),
     but outside [0, 1] it diverges doubly exponentially, so ``rgb`` is clamped to [0, 1] first
@@ -35,10 +39,13 @@ def apply_curves(rgb: Tensor, curves: Tensor, iterations: int) -> Tensor:
         )
     maps = curves.split(3, dim=1)
     enhanced = rgb.clamp(0.0, 1.0)
+    steps = [enhanced]
     for n in range(iterations):
         a = maps[n] if len(maps) > 1 else maps[0]
         enhanced = enhanced + a * enhanced * (1.0 - enhanced)
-    return enhanced
+        if return_steps:
+            steps.append(enhanced)
+    return steps if return_steps else enhanced
 
 
 class VERGNet(nn.Module):
