@@ -1,12 +1,25 @@
-# Offline unless you opt in: WANDB_MODE=online (or logger.wandb.offline=false) after `wandb login`.
-# `wandb sync <run>/wandb/offline-run-*` uploads an offline run later.
+# wandb, offline unless you opt in (vergnet/wandb_logging.py: WandbLogger).
+#   WANDB_MODE=online python src/train.py ...      (after `wandb login`); or logger.wandb.mode=online
+#   WANDB_MODE=disabled                            no wandb files at all
+#   logger.wandb.offline=false                     the older switch: forces online (true: offline)
+# Offline runs upload later: `wandb sync <run>/wandb/offline-run-*`.
+# Resuming (ckpt_path=<run>/checkpoints/last.ckpt) continues the same wandb run: its id is stored
+# in <run>/wandb_run_id.txt and read back from the checkpoint's run directory.
 wandb:
-  _target_: lightning.pytorch.loggers.WandbLogger
+  _target_: vergnet.wandb_logging.WandbLogger
   save_dir: ${paths.output_dir}
-  offline: ${oc.env:WANDB_OFFLINE_DEFAULT,true}
-  project: vergnet
+  mode: ${oc.env:WANDB_MODE,offline}   # online | offline | disabled
+  offline: null                        # true | false: wins over mode (kept for older commands)
+  resume_from: ${oc.select:ckpt_path,null}   # a training resume continues that checkpoint's run
+  id: null                             # a fixed run id (else stored / new; WANDB_RUN_ID is read)
+  project: ${oc.env:WANDB_PROJECT,vergnet}
+  entity: ${oc.env:WANDB_ENTITY,null}
   name: ${run_name}
   group: ${experiment_name}
   tags: ${tags}
   job_type: ${task_name}
-  log_model: false
+  log_model: false                     # true / all upload checkpoints (online only)
+  summaries:                           # define_metric: the runs table shows the best epoch
+    val/grasp_acc: max
+    val/loss: min
+    train/loss_epoch: min
