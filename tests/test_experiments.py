@@ -11,7 +11,7 @@ from hydra.core.global_hydra import GlobalHydra
 
 from conftest import CONF, ROOT, TINY
 from vergnet.training import build_module, train
-from wandb_records import summarize
+from wandb_records import summarize, wait_for_runs
 
 
 def compose_train(*overrides: str, hydra_cfg: bool = True):
@@ -128,14 +128,19 @@ def test_tiny_multirun_two_jobs(tmp_path, data_dir):
         assert (out / ".hydra" / "overrides.yaml").read_text().count(f"model={model}") == 1
 
 
-def test_wandb_offline_run_directory(tiny_train_cfg, monkeypatch):
+def test_wandb_offline_run_directory(tiny_train_cfg, monkeypatch, tmp_path):
     monkeypatch.setenv("WANDB_MODE", "offline")
     monkeypatch.setenv("WANDB_SILENT", "true")
+    monkeypatch.setenv("WANDB_DATA_DIR", str(tmp_path / "wandb-data"))  # artifact staging
+    monkeypatch.delenv("WANDB_RUN_ID", raising=False)
     cfg = tiny_train_cfg(
         "logger=wandb", "callbacks.panels.every_n_epochs=1", "callbacks.panels.num_samples=2"
     )
     train(cfg)
-    runs = list(Path(cfg.paths.output_dir).glob("wandb/offline-run-*/run-*.wandb"))
+    out = Path(cfg.paths.output_dir)
+    # wandb's service may still be writing after finish() returned (issue 12): wait for the
+    # run's exit record and a stable size before parsing.
+    runs = wait_for_runs(out, count=1)
     assert len(runs) == 1, "one wandb run per job"
     record = summarize(runs[0])
     for key in (
@@ -146,15 +151,23 @@ def test_wandb_offline_run_directory(tiny_train_cfg, monkeypatch):
         "test/grasp_acc",
         "val/grid/iou0.3_ang25",
         "trainer/global_step",
+        "val/panels",  # Fig. 7/8 panels
+        "val/enhancement_steps",  # Fig. 4
+        "val/grid_table",  # the threshold grid, as a table
+        "val/grid_heatmap",  # and as a picture
+        "test/grid_table",
     ):
         assert key in record["history"], key
-    assert any(k.startswith("val/panels") for k in record["history"])  # Fig. 7/8 panels
-    assert any(k.startswith("val/grid_table") for k in record["history"])  # the threshold grid
+    (panel,) = record["values"]["val/panels"]
+    assert panel["_type"] == "images/separated" and panel["width"] > 1000  # 5 tiles of 256 px
     assert {"enhancement", "data", "model", "optimizer"} <= record["config"]  # hyper-parameters
+    assert record["metrics"]["val/grasp_acc"].summary.max  # the runs table shows the best epoch
     run = record["run"]
     assert run.run_group == "default" and run.display_name == "vergnet-rgbd-g1.5-bfe_True-s42"
     assert {"model:vergnet", "modality:rgbd", "gamma:1.5", "bfe:True"} <= set(run.tags)
-    assert list(Path(cfg.paths.output_dir).glob("panels/epoch_*.png"))  # and as PNGs
+    assert run.run_id == (out / "wandb_run_id.txt").read_text().strip()  # stored for a resume
+    assert list(out.glob("panels/epoch_*.png"))  # and as PNGs
+    assert list(out.glob("panels/epoch_*_steps.png"))
 
 
 def test_optuna_two_trials(tmp_path, data_dir):

@@ -13,8 +13,10 @@ lr_monitor:
 progress_bar:
   _target_: lightning.pytorch.callbacks.RichProgressBar
 panels:
-  _target_: vergnet.callbacks.GraspPanelLogger   # Fig. 7/8 panels of fixed val samples
+  _target_: vergnet.callbacks.GraspPanelLogger   # Fig. 7/8 panels of fixed val samples (+ Fig. 4)
   every_n_epochs: 5
   num_samples: 4
+  tile: 256                                      # px per tile (long side)
+  iterations: true                               # Fig. 4: the image after each curve iteration
 grid_table:
-  _target_: vergnet.callbacks.GridTableLogger    # IoU x angle grid as a wandb table
+  _target_: vergnet.callbacks.GridTableLogger    # IoU x angle grid: wandb table + heatmap
