@@ -156,6 +156,10 @@ def test_wandb_offline_run_directory(tiny_train_cfg, monkeypatch, tmp_path):
         "val/grid_table",  # the threshold grid, as a table
         "val/grid_heatmap",  # and as a picture
         "test/grid_table",
+        "eval/test/grasp_accuracy",  # the evaluation writer's metrics.json (log_evaluation)
+        "eval/test/per_image",
+        "eval/test/grid_heatmap",
+        "eval/test/panels/best",
     ):
         assert key in record["history"], key
     (panel,) = record["values"]["val/panels"]

@@ -352,3 +352,43 @@ def test_save_png_writes_rgb_in_the_right_channel_order(tmp_path):
     path = viz.save_png(tmp_path / "sub" / "red.png", red)
     back = cv2.imread(str(path))  # OpenCV reads BGR
     assert back.shape == (4, 6, 3) and (back[..., 2] == 255).all() and (back[..., :2] == 0).all()
+
+
+def test_evaluation_panels_pick_the_worst_and_best_images():
+    g = torch.Generator().manual_seed(1)
+    entries = []
+    for i, iou in enumerate([0.9, 0.1, 0.5, 0.1, 0.7]):
+        outputs = {k: torch.rand(1, 1, 16, 16, generator=g) for k in ("quality", "cos", "sin")}
+        outputs["opening"] = torch.rand(1, 1, 16, 16, generator=g)
+        outputs["curves"] = torch.rand(1, 24, 16, 16, generator=g) * 2 - 1
+        pred = torch.tensor([[8.0, 8.0, 0.1 * i, 6.0, 3.0]])
+        rgb = torch.rand(3, 16, 16, generator=g) * 0.2
+        entries.append({"id": f"im{i}", "best_iou": iou, "rgb_dark": rgb, "outputs": outputs})
+        entries[-1].update(pred=pred, target=pred)
+    pictures = viz.evaluation_panels(entries, 150.0, num_panels=2, tile=32)
+    assert set(pictures) == {"worst", "best", "iterations", "per_image"}
+    assert set(pictures["per_image"]) == {"im1", "im3", "im0", "im4"}  # ties broken by id
+
+    def rows(*ids):
+        panels = []
+        for name in ids:
+            r = entries[int(name[2:])]
+            title = f"{name} iou={r['best_iou']:.2f}"
+            panels.append(
+                viz.output_panel(
+                    r["rgb_dark"], r["outputs"], 0, r["pred"], r["target"], 150.0, title, 32
+                )
+            )
+        return viz.image_grid(panels, ncols=1)
+
+    assert np.array_equal(pictures["worst"], rows("im1", "im3"))
+    assert np.array_equal(pictures["best"], rows("im0", "im4"))
+    best = entries[0]
+    strip = viz.output_strip(best["rgb_dark"], best["outputs"], 0, title="im0")
+    assert np.array_equal(pictures["iterations"], strip)  # Fig. 4 of the best image
+    for entry in entries:
+        del entry["outputs"]["curves"]
+    assert viz.evaluation_panels(entries, 150.0, 2, tile=32)["iterations"] is None
+    assert (
+        viz.evaluation_panels([], 150.0, 2) == {} and viz.evaluation_panels(entries, 150.0, 0) == {}
+    )

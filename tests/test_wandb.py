@@ -140,6 +140,22 @@ def test_an_explicit_offline_mode_beats_WANDB_MODE_online_in_wandb_itself(env, t
     wandb.finish()
 
 
+def test_only_training_resumes_a_wandb_run(env, tmp_path, data_dir):
+    ckpt = str(tmp_path / "old" / "checkpoints" / "last.ckpt")
+    train_cfg = compose_config(
+        "train", [*TINY, "logger=wandb", f"ckpt_path={ckpt}"], tmp_path, data_dir
+    )
+    assert train_cfg.logger.wandb.resume_from == ckpt
+    assert (
+        compose_config(
+            "train", [*TINY, "logger=wandb"], tmp_path, data_dir
+        ).logger.wandb.resume_from
+        is None
+    )
+    eval_cfg = compose_config("eval", [f"ckpt_path={ckpt}"], tmp_path, data_dir)
+    assert eval_cfg.logger.wandb.resume_from is None  # eval.py scores ckpt_path in its own run
+
+
 def test_run_ids_are_stored_and_read_back(env, tmp_path, caplog):
     first, second, third = tmp_path / "a", tmp_path / "b", tmp_path / "c"
     run_id = run_id_for(first)
@@ -182,7 +198,7 @@ def test_a_resumed_training_continues_the_same_wandb_run(env, tmp_path, data_dir
         assert record["metrics"]["val/loss"].summary.min
 
 
-def _result() -> EvaluationResult:
+def _result(checkpoint: Path | str = "") -> EvaluationResult:
     grid = {
         "iou_thresholds": [0.25, 0.3],
         "angle_thresholds": [20.0, 30.0],
@@ -198,7 +214,7 @@ def _result() -> EvaluationResult:
         top_k=1,
         grid=grid,
         inference_ms_per_image=12.5,
-        checkpoint="run/checkpoints/best.ckpt",
+        checkpoint=str(checkpoint),
         checkpoint_selection="val",
     )
 
@@ -219,7 +235,11 @@ def test_log_evaluation_writes_tables_and_pictures_to_the_run(env, tmp_path):
     picture = rng.integers(0, 255, (40, 60, 3), dtype=np.uint8)
     panels = {"best": picture, "worst": picture[:20], "iterations": picture, "per_image": {}}
     panels["per_image"]["img1"] = picture[:, :30]
-    keys = log_evaluation(logger, _result(), _rows(), panels, "test")
+    trained = tmp_path / "trained"  # the evaluated checkpoint's run, with its wandb run id
+    (trained / "checkpoints").mkdir(parents=True)
+    (trained / RUN_ID_FILE).write_text("trained1\n")
+    result = _result(trained / "checkpoints" / "best.ckpt")
+    keys = log_evaluation(logger, result, _rows(), panels, "test")
     wandb.finish()
     (path,) = wait_for_runs(tmp_path)
     record = summarize(path)
@@ -238,7 +258,9 @@ def test_log_evaluation_writes_tables_and_pictures_to_the_run(env, tmp_path):
         "eval/test/panels/iterations",
     }
     assert set(keys) == expected and expected <= record["history"]
-    assert "eval/test" in record["config"]
+    conditions = record["config_values"]["eval/test"]
+    assert conditions["checkpoint_wandb_run"] == "trained1"  # links the evaluated training run
+    assert conditions["checkpoint_selection"] == "val" and conditions["model"] == "vergnet"
     summary = record["summary"]
     assert summary["eval/test/grasp_accuracy"] == 0.75 and summary["eval/test/num_images"] == 4
     low, high = wilson_interval(3, 4)

@@ -110,14 +110,15 @@ def _items(items) -> dict:
 def summarize(path: str | Path) -> dict:
     """What a run file says.
 
-    {"history": set of logged keys, "config": set of config keys, "run": the run record,
+    {"history": set of logged keys, "config": set of config keys, "config_values": {key: decoded
+    value}, "run": the run record,
     "metrics": {name: define_metric record}, "values": {key: [decoded values, in order]} (a
     media value is the dict of its fields: _type, path, width, ...), "summary": {key: last
     decoded summary value}, "artifacts": {name: {entry path: local file}}}. A table holding
     pictures is an artifact: offline, its entries wait in wandb's staging folder until a sync.
     """
     history, config, run, metrics, values, summary = set(), set(), None, {}, {}, {}
-    artifacts = {}
+    artifacts, config_values = {}, {}
     for r in read_records(path):
         kind = r.WhichOneof("record_type")
         if kind == "history":
@@ -125,7 +126,10 @@ def summarize(path: str | Path) -> dict:
                 history.add(key)
                 values.setdefault(key, []).append(value)
         elif kind == "config":
-            config.update(i.key or "/".join(i.nested_key) for i in r.config.update)
+            for item in r.config.update:
+                key = item.key or "/".join(item.nested_key)
+                config.add(key)
+                config_values[key] = json.loads(item.value_json)
         elif kind == "run":
             run = r.run
         elif kind == "metric":
@@ -138,6 +142,7 @@ def summarize(path: str | Path) -> dict:
     return {
         "history": history,
         "config": config,
+        "config_values": config_values,
         "run": run,
         "metrics": metrics,
         "values": values,

@@ -35,13 +35,22 @@ def run_suffix() -> str:
     return uuid.uuid4().hex[:6]
 
 
+def training_resume(task_name: str, ckpt_path: str | None) -> str | None:
+    """``${training_resume:${task_name},${oc.select:ckpt_path,null}}``: the checkpoint a training
+    run resumes from (its wandb run continues), or None. Only ``task_name`` "train" resumes:
+    eval.py's ``ckpt_path`` is the checkpoint it scores, and its wandb run is its own."""
+    return ckpt_path if task_name == "train" and ckpt_path else None
+
+
 def register_resolvers() -> None:
-    """Register the resolvers (idempotent): in_channels, scaled, project_root, run_suffix."""
+    """Register the resolvers (idempotent): in_channels, scaled, project_root, run_suffix,
+    training_resume."""
     resolvers = {
         "in_channels": in_channels,
         "scaled": scaled,
         "project_root": project_root,
         "run_suffix": run_suffix,
+        "training_resume": training_resume,
     }
     for name, fn in resolvers.items():
         if not OmegaConf.has_resolver(name):

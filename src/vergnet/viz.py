@@ -524,6 +524,44 @@ def output_strip(
     return enhancement_strip(rgb_dark, outputs["curves"][index], iterations, title)
 
 
+def evaluation_panels(
+    entries: list[dict],
+    opening_scale: float,
+    num_panels: int,
+    iterations: int | None = None,
+    tile: int = DEFAULT_TILE,
+) -> dict:
+    """The pictures of an evaluation -> {"worst", "best": uint8 RGB (one row per image),
+    "iterations": the Fig. 4 strip of the best image (None without curve maps), "per_image":
+    {image id: its panel row}}; {} when there are no entries.
+
+    entries: dicts with "id", "best_iou", "rgb_dark" Tensor[3, H, W], "outputs" (that image's
+    network outputs, batch of 1), "pred" and "target" ``[N, 5]``. worst: the ``num_panels``
+    lowest best IoU (ties by id), best: the highest. ``iterations``: curve iterations for a
+    shared curve (else read from the curve maps). ``log_evaluation`` takes this dict as it is.
+    """
+    if not entries or num_panels <= 0:
+        return {}
+    ranked = sorted(entries, key=lambda r: (r["best_iou"], r["id"]))
+    rows = {}
+    for r in ranked[:num_panels] + ranked[::-1][:num_panels]:
+        if r["id"] not in rows:
+            title = f"{r['id']} iou={r['best_iou']:.2f}"
+            rows[r["id"]] = output_panel(
+                r["rgb_dark"], r["outputs"], 0, r["pred"], r["target"], opening_scale, title, tile
+            )
+    best = ranked[-1]
+    strip = None
+    if "curves" in best["outputs"]:
+        strip = output_strip(best["rgb_dark"], best["outputs"], 0, iterations, str(best["id"]))
+    return {
+        "worst": image_grid([rows[r["id"]] for r in ranked[:num_panels]], ncols=1),
+        "best": image_grid([rows[r["id"]] for r in ranked[::-1][:num_panels]], ncols=1),
+        "iterations": strip,
+        "per_image": rows,
+    }
+
+
 def grid_heatmap(
     accuracy, iou_thresholds, angle_thresholds, title: str | None = None, cell: int = 64
 ) -> np.ndarray:

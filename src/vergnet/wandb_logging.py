@@ -272,8 +272,8 @@ def log_evaluation(
     Logged under ``eval/<split>/``: grasp_accuracy, accuracy_ci95_low / _high, num_images,
     num_successes, inference_ms_per_image (also in the run summary); per_image (table);
     grid_table and grid_heatmap; panels/best, panels/worst, panels/iterations (images). The
-    evaluation's conditions (model, checkpoint, its selection, crop, low light, decoding) go to
-    the run config under ``eval/<split>``.
+    evaluation's conditions (model, checkpoint, the wandb run id stored next to it, its
+    selection, crop, low light, decoding) go to the run config under ``eval/<split>``.
     """
     import wandb
 
@@ -303,6 +303,7 @@ def log_evaluation(
             payload[f"{prefix}/panels/{name}"] = wandb.Image(
                 panels[name], caption=f"{split} {name}"
             )
+    source = checkpoint_run_dir(result.checkpoint, ".") if result.checkpoint else None
     run = logger.experiment
     run.log(payload)
     run.summary.update(scalars)
@@ -311,6 +312,7 @@ def log_evaluation(
             prefix: {
                 "model": result.model,
                 "checkpoint": result.checkpoint,
+                "checkpoint_wandb_run": read_run_id(source) if source else None,
                 "checkpoint_selection": result.checkpoint_selection,
                 "crop_mode": result.crop_mode,
                 "lowlight": result.lowlight,
