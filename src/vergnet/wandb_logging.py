@@ -201,6 +201,8 @@ class WandbLogger(_LightningWandbLogger):
             mode=self.mode,
             **kwargs,
         )
+        if self._wandb_init.get("anonymous") is None:  # wandb >= 0.19 warns about the unused key
+            self._wandb_init.pop("anonymous", None)
 
     @property
     @rank_zero_experiment
