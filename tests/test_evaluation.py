@@ -60,6 +60,7 @@ def test_metrics_json_per_image_and_panels(tmp_path, checkpoint):
         saved["grasp_accuracy"]
     )
     assert (tmp_path / "best.png").is_file() and (tmp_path / "worst.png").is_file()
+    assert (tmp_path / "iterations.png").is_file()  # Fig. 4: VERGNet trained with B_FE
 
 
 def test_data_overrides_change_only_what_was_given(tmp_path, checkpoint):

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import torch
 
-from vergnet import viz
+from vergnet import panels, viz
 from vergnet.models.vergnet import apply_curves
 
 GREEN, RED = (0, 255, 0), (255, 0, 0)
@@ -170,7 +170,7 @@ def test_prediction_panel_draws_truth_green_and_prediction_on_top():
     # at columns 22 and 42 (low in the tile: the label box covers its top-left corner).
     shared = torch.tensor([[32.0, 44.0, 0.0, 20.0, 10.0]])
     gt_only = torch.tensor([[44.0, 24.0, 0.0, 24.0, 12.0]])  # edges at rows 18, 30; columns 32, 56
-    panel = viz.prediction_panel(
+    panel = panels.prediction_panel(
         black, **_maps(h, w), preds=shared, targets=torch.cat([shared, gt_only]), tile=64
     )
     image = panel[LEGEND_H + PAD : LEGEND_H + PAD + 64, PAD : PAD + 64]  # the input tile
@@ -187,7 +187,7 @@ def test_prediction_panel_draws_truth_green_and_prediction_on_top():
 def test_prediction_panel_scales_tiles_and_rectangles_together():
     h = w = 64
     gt = torch.tensor([[32.0, 44.0, 0.0, 20.0, 10.0]])
-    panel = viz.prediction_panel(
+    panel = panels.prediction_panel(
         np.zeros((h, w, 3)), **_maps(h, w), preds=torch.zeros(0, 5), targets=gt, tile=320
     )
     image = panel[LEGEND_H + PAD : LEGEND_H + PAD + 320, PAD : PAD + 320]
@@ -201,7 +201,9 @@ def test_prediction_panel_layout_colour_bars_and_legend():
     h, w = 32, 40
     grasps = torch.tensor([[20.0, 16.0, 0.3, 12.0, 6.0]])
     maps = _maps(h, w)
-    panel = viz.prediction_panel(torch.rand(3, h, w), **maps, preds=grasps, targets=grasps, tile=80)
+    panel = panels.prediction_panel(
+        torch.rand(3, h, w), **maps, preds=grasps, targets=grasps, tile=80
+    )
     quality = viz.map_tile(maps["quality"], 0.0, 1.0, "viridis", "quality Q", 80)
     angle = viz.map_tile(maps["angle"] * 180 / math.pi, -90, 90, "hsv", "angle", 80)
     opening = viz.map_tile(maps["opening"], 0.0, 30.0, "jet", "opening", 80)
@@ -221,7 +223,7 @@ def test_prediction_panel_layout_colour_bars_and_legend():
     legend = panel[:LEGEND_H]
     for color in (viz.GT_COLOR, viz.GT_JAW_COLOR, viz.PRED_COLOR):
         assert (legend == color).all(axis=-1).any()
-    with_enhanced = viz.prediction_panel(
+    with_enhanced = panels.prediction_panel(
         np.random.rand(h, w, 3),
         **maps,
         preds=grasps,
@@ -245,20 +247,20 @@ def test_panels_survive_non_finite_and_exploded_outputs():
     )
     targets = torch.tensor([[16.0, 16.0, 1e12, 10.0, float("inf")]])
     rgb = torch.rand(3, h, w)
-    panel = viz.output_panel(rgb, outputs, 0, preds, targets, 150.0)
+    panel = panels.output_panel(rgb, outputs, 0, preds, targets, 150.0)
     assert panel.dtype == np.uint8 and panel.ndim == 3
     # Without a title, only skipped rectangles make a title strip (it counts them).
-    plain = viz.output_panel(rgb, outputs, 0, preds[2:], targets[:0], 150.0)
+    plain = panels.output_panel(rgb, outputs, 0, preds[2:], targets[:0], 150.0)
     assert plain.shape[1] == panel.shape[1] and panel.shape[0] > plain.shape[0]
-    assert viz.panel_title("img 3", 2, 1) == (
+    assert panels.panel_title("img 3", 2, 1) == (
         "img 3 | skipped 2 predicted and 1 ground-truth rectangles (non-finite or beyond 1e+06 px)"
     )
-    assert viz.panel_title(None, 0, 0) == "" and viz.panel_title("a", 0, 0) == "a"
+    assert panels.panel_title(None, 0, 0) == "" and panels.panel_title("a", 0, 0) == "a"
     # Non-finite map pixels are white: the NaN corner of Q (bottom right).
     q_tile = viz.map_tile(outputs["quality"][0, 0], 0.0, 1.0, "viridis", "", 64)
     assert (q_tile[56:64, 56:64] == viz.NONFINITE_COLOR).all()
     # The non-finite enhanced image and map pixels are white.
-    strip = viz.enhancement_strip(torch.rand(3, h, w), torch.full((24, h, w), float("nan")))
+    strip = panels.enhancement_strip(torch.rand(3, h, w), torch.full((24, h, w), float("nan")))
     assert (strip == 255).all(axis=-1).mean() > 0.5
 
 
@@ -270,7 +272,7 @@ def test_output_panel_matches_prediction_panel_on_extracted_maps():
     outputs["enhanced"] = torch.rand(2, 3, 32, 32, generator=g)
     rgb = torch.rand(2, 3, 32, 32, generator=g)
     pred = torch.tensor([[16.0, 16.0, 0.2, 10.0, 5.0]])
-    expected = viz.prediction_panel(
+    expected = panels.prediction_panel(
         rgb[1].permute(1, 2, 0).numpy(),
         outputs["quality"][1, 0].numpy(),
         (0.5 * torch.atan2(outputs["sin"][1, 0], outputs["cos"][1, 0])).numpy(),
@@ -281,7 +283,7 @@ def test_output_panel_matches_prediction_panel_on_extracted_maps():
         title="x",
         tile=96,
     )
-    got = viz.output_panel(rgb[1], outputs, 1, pred, pred, 150.0, title="x", tile=96)
+    got = panels.output_panel(rgb[1], outputs, 1, pred, pred, 150.0, title="x", tile=96)
     assert got.shape == expected.shape
     assert float((got != expected).any(axis=-1).mean()) < 1e-3
 
@@ -312,7 +314,7 @@ def test_enhancement_strip_shows_every_iteration():
     h = w = 16
     rgb = torch.full((3, h, w), 0.1)
     curves = torch.full((24, h, w), 0.5)
-    strip = viz.enhancement_strip(rgb, curves, tile=48)
+    strip = panels.enhancement_strip(rgb, curves, tile=48)
     body = strip[-(48 + PAD) : -PAD]  # below the title
     assert strip.shape[1] == 9 * (48 + PAD) + PAD
     means, f = [], 0.1
@@ -323,15 +325,15 @@ def test_enhancement_strip_shows_every_iteration():
         x = PAD + n * (48 + PAD) + 40
         assert abs(int(body[44, x, 0]) - round(expected * 255)) <= 1
     with pytest.raises(ValueError, match="pass iterations"):
-        viz.enhancement_strip(rgb, curves[:3])
-    assert viz.enhancement_strip(rgb, curves[:3], iterations=8, tile=48).shape == strip.shape
+        panels.enhancement_strip(rgb, curves[:3])
+    assert panels.enhancement_strip(rgb, curves[:3], iterations=8, tile=48).shape == strip.shape
     with pytest.raises(ValueError, match="curves"):
-        viz.output_strip(rgb, {"quality": torch.zeros(1, 1, h, w)}, 0)
+        panels.output_strip(rgb, {"quality": torch.zeros(1, 1, h, w)}, 0)
 
 
 def test_grid_heatmap_colours_each_cell_by_its_accuracy():
     acc = np.array([[0.0, 0.5, 1.0], [0.25, np.nan, 0.75]])
-    image = viz.grid_heatmap(acc, [0.25, 0.3], [20, 25, 30], cell=64)
+    image = panels.grid_heatmap(acc, [0.25, 0.3], [20, 25, 30], cell=64)
     assert image.dtype == np.uint8 and image.shape[0] >= 2 * 64
     # Find the cell block: the top-left cell is viridis(0) near its corner (away from the text).
     mask = (image == VIRIDIS[0]).all(axis=-1)
@@ -342,8 +344,8 @@ def test_grid_heatmap_colours_each_cell_by_its_accuracy():
         expected = viz.NONFINITE_COLOR if np.isnan(value) else tuple(VIRIDIS[round(value * 255)])
         assert pixel == expected, (i, j)
     with pytest.raises(ValueError, match="thresholds"):
-        viz.grid_heatmap(acc, [0.25], [20, 25, 30])
-    assert viz.grid_heatmap([[0.5, 0.6]], [0.25], [20, 30]).ndim == 3  # a single IoU row
+        panels.grid_heatmap(acc, [0.25], [20, 25, 30])
+    assert panels.grid_heatmap([[0.5, 0.6]], [0.25], [20, 30]).ndim == 3  # a single IoU row
 
 
 def test_save_png_writes_rgb_in_the_right_channel_order(tmp_path):
@@ -365,30 +367,31 @@ def test_evaluation_panels_pick_the_worst_and_best_images():
         rgb = torch.rand(3, 16, 16, generator=g) * 0.2
         entries.append({"id": f"im{i}", "best_iou": iou, "rgb_dark": rgb, "outputs": outputs})
         entries[-1].update(pred=pred, target=pred)
-    pictures = viz.evaluation_panels(entries, 150.0, num_panels=2, tile=32)
+    pictures = panels.evaluation_panels(entries, 150.0, num_panels=2, tile=32)
     assert set(pictures) == {"worst", "best", "iterations", "per_image"}
     assert set(pictures["per_image"]) == {"im1", "im3", "im0", "im4"}  # ties broken by id
 
     def rows(*ids):
-        panels = []
+        tiles = []
         for name in ids:
             r = entries[int(name[2:])]
             title = f"{name} iou={r['best_iou']:.2f}"
-            panels.append(
-                viz.output_panel(
+            tiles.append(
+                panels.output_panel(
                     r["rgb_dark"], r["outputs"], 0, r["pred"], r["target"], 150.0, title, 32
                 )
             )
-        return viz.image_grid(panels, ncols=1)
+        return viz.image_grid(tiles, ncols=1)
 
     assert np.array_equal(pictures["worst"], rows("im1", "im3"))
     assert np.array_equal(pictures["best"], rows("im0", "im4"))
     best = entries[0]
-    strip = viz.output_strip(best["rgb_dark"], best["outputs"], 0, title="im0")
+    strip = panels.output_strip(best["rgb_dark"], best["outputs"], 0, title="im0")
     assert np.array_equal(pictures["iterations"], strip)  # Fig. 4 of the best image
     for entry in entries:
         del entry["outputs"]["curves"]
-    assert viz.evaluation_panels(entries, 150.0, 2, tile=32)["iterations"] is None
+    assert panels.evaluation_panels(entries, 150.0, 2, tile=32)["iterations"] is None
     assert (
-        viz.evaluation_panels([], 150.0, 2) == {} and viz.evaluation_panels(entries, 150.0, 0) == {}
+        panels.evaluation_panels([], 150.0, 2) == {}
+        and panels.evaluation_panels(entries, 150.0, 0) == {}
     )

@@ -23,7 +23,8 @@ from lightning.pytorch.utilities import rank_zero_only
 
 from vergnet.data.dataset import collate_grasp_batch
 from vergnet.heads import has_enhancement
-from vergnet.viz import grid_heatmap, image_grid, output_panel, output_strip, save_png
+from vergnet.panels import grid_heatmap, output_panel, output_strip
+from vergnet.viz import image_grid, save_png
 
 
 def _wandb_loggers(trainer: L.Trainer) -> list[WandbLogger]:

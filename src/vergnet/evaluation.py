@@ -12,7 +12,8 @@ included: the result equals one process's), and rank 0 writes into the run direc
   machine);
 - ``per_image.csv``: id, success, best IoU, angle error, score and the top grasp per image, so
   two runs can be compared on the same images with a paired test (``src/report.py compare=``);
-- ``best.png`` / ``worst.png``: panels of the best and worst cases.
+- ``best.png`` / ``worst.png``: panels of the best and worst cases; ``iterations.png``: the
+  enhanced image after each curve iteration (the paper's Fig. 4) for the best case.
 
 Training runs it once on its best checkpoint (``test=true``); ``python src/eval.py`` runs it on any
 checkpoint and any folder. The data and decoding settings start from the checkpoint's own and
@@ -40,8 +41,9 @@ from vergnet.checkpoint import read_checkpoint
 from vergnet.grasp_maps import DecodeConfig
 from vergnet.metrics import per_image_grid_success, per_image_match
 from vergnet.module import GraspModule
+from vergnet.panels import evaluation_panels
 from vergnet.results import EvaluationResult, write_per_image
-from vergnet.viz import image_grid, output_panel, save_png
+from vergnet.viz import save_png
 
 log = logging.getLogger(__name__)
 
@@ -283,29 +285,16 @@ class EvaluationWriter(L.Callback):
         )
 
     def _write_panels(self, module: GraspModule, panels: list[dict]) -> dict:
-        if not panels:
-            return {}
-        panels = sorted(panels, key=lambda r: (r["best_iou"], r["id"]))
-        scale = module.decode_cfg.opening_scale
-        pictures = {}
-        for name, chosen in (
-            ("worst", panels[: self.num_panels]),
-            ("best", panels[::-1][: self.num_panels]),
-        ):
-            rows = [
-                output_panel(
-                    r["rgb_dark"],
-                    r["outputs"],
-                    0,
-                    r["pred"],
-                    r["target"],
-                    scale,
-                    title=f"{r['id']} iou={r['best_iou']:.2f}",
-                )
-                for r in chosen
-            ]
-            pictures[name] = image_grid(rows, ncols=1)
-            save_png(self.out_dir / f"{name}.png", pictures[name])
+        """best.png / worst.png (Fig. 7/8 rows) and iterations.png (Fig. 4, VERGNet + B_FE)."""
+        pictures = evaluation_panels(
+            panels,
+            module.decode_cfg.opening_scale,
+            self.num_panels,
+            getattr(module.net, "curve_iterations", None),
+        )
+        for name in ("best", "worst", "iterations"):
+            if pictures.get(name) is not None:
+                save_png(self.out_dir / f"{name}.png", pictures[name])
         return pictures
 
     def _log_to_wandb(self, trainer: L.Trainer, rows: list[dict], pictures: dict) -> None:

@@ -243,7 +243,7 @@ def _per_image_table(rows: list[dict], per_image_panels: dict):
 def _grid_payload(grid: dict, prefix: str, split: str) -> dict:
     import wandb
 
-    from vergnet.viz import grid_heatmap
+    from vergnet.panels import grid_heatmap
 
     ious, angles, acc = grid["iou_thresholds"], grid["angle_thresholds"], grid["accuracy"]
     columns = ["iou_threshold", *[f"angle<{a:g}" for a in angles]]
