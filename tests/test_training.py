@@ -79,6 +79,8 @@ def test_train_then_test_writes_checkpoint_and_summary(tiny_train_cfg):
     summary = json.loads((tmp / "train_summary.json").read_text())
     assert summary["best_checkpoint"].endswith(".ckpt")
     assert (tmp / "checkpoints" / "last.ckpt").is_file()
+    link = tmp / "checkpoints" / "best.ckpt"  # a stable name for the best checkpoint
+    assert link.is_symlink() and link.resolve() == Path(summary["best_checkpoint"]).resolve()
     for key in (
         "val/grasp_acc",
         "test/grasp_acc",

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 import time
 from pathlib import Path
 
@@ -300,6 +301,24 @@ def _finish_wandb(loggers: list) -> None:
         wandb.finish()
 
 
+def _symlink(link: Path, target: Path) -> None:
+    """Point ``link`` at ``target`` (relative), replacing an older link atomically."""
+    temp = link.with_name(f".{link.name}.tmp")
+    temp.unlink(missing_ok=True)
+    temp.symlink_to(os.path.relpath(target, link.parent))
+    os.replace(temp, link)
+
+
+def _stable_links(cfg: DictConfig, out: Path, best: str) -> None:
+    """``checkpoints/best.ckpt`` -> the best checkpoint, and ``<log_dir>/<task>/latest`` -> this
+    run (single runs only), so commands in the README have a path that does not change."""
+    if best and Path(best).is_file():
+        _symlink(Path(best).parent / "best.ckpt", Path(best))
+    log_dir = Path(cfg.paths.log_dir) / str(cfg.task_name)
+    if out.parent == log_dir / "runs":
+        _symlink(log_dir / "latest", out)
+
+
 @rank_zero_only
 def _write_summary(cfg: DictConfig, trainer: L.Trainer, metrics: dict, best: str) -> None:
     out = Path(cfg.paths.output_dir)
@@ -314,6 +333,7 @@ def _write_summary(cfg: DictConfig, trainer: L.Trainer, metrics: dict, best: str
         "global_step": trainer.global_step,
     }
     atomic_write_text(out / "train_summary.json", json.dumps(summary, indent=2))
+    _stable_links(cfg, out, best)
     test_key = "test/grasp_acc"  # the test loop's key, whichever split it scored (eval_split)
     rank_zero_info(
         f"output: {out}\n  best checkpoint: {best or '-'}\n"
