@@ -276,7 +276,9 @@ def test_decode_regression_wraps_angle_and_rejects_bad_shape():
 
 
 def _load_model_config(name: str, modality: str, width: float = 1.0):
-    import vergnet  # noqa: F401  (registers the in_channels and scaled resolvers)
+    from vergnet.config import register_resolvers
+
+    register_resolvers()  # in_channels, scaled (importing vergnet registers nothing)
 
     cfg = OmegaConf.load(CONF_DIR / f"{name}.yaml")
     return OmegaConf.merge({"data": {"modality": modality}, "width": width, "model": cfg}).model
