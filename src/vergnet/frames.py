@@ -98,7 +98,8 @@ def units_for(median: float, range_m: tuple[float, float] = AUTO_RANGE_M) -> lis
 
 
 def depth_unit_of(median: float, where: str = "depth", dtype=None) -> str:
-    """ "auto": the one unit a median valid depth fits for a 0.1-3 m tabletop, else ValueError."""
+    """For depth_unit "auto": the one unit in which ``median`` (the median valid depth) is a
+    0.1-3 m tabletop; ValueError when it is one in none or in two (cm and mm, 100-300)."""
     units = units_for(median)
     if len(units) == 1:
         return units[0]
