@@ -264,10 +264,12 @@ def robot_tables(robot: dict) -> list[str]:
     rows = []
     for name, idle in robot["latency_idle"].items():
         loaded = robot["latency_loaded"][name]
+        cpu_idle, cpu_loaded = robot["cpu_ms_idle"][name], robot["cpu_ms_loaded"][name]
         rows.append(
             [name, str(robot["threads"][name]), fmt(idle), fmt(loaded),
              f"{loaded['median'] / idle['median']:.2f}x",
-             f"{robot['latency_paired_ratio'][name]:.2f}x"]
+             f"{robot['latency_paired_ratio'][name]:.2f}x",
+             f"{cpu_idle['median']:.1f} / {cpu_loaded['median']:.1f}"]
         )  # fmt: skip
     load = robot["load"]
     lines.append(
@@ -275,7 +277,7 @@ def robot_tables(robot: dict) -> list[str]:
             f"Robot detect latency, ms per call ({robot['frame'][0]}x{robot['frame'][1]} frame, "
             f"top-1), idle and beside {load['busy_processes']} busy processes, alternating "
             f"(load avg before {(load['loadavg_before'] or ['?'])[0]:.1f})",
-            ["backend", "threads", "idle", "loaded", "loaded/idle", "paired"],
+            ["backend", "threads", "idle", "loaded", "loaded/idle", "paired", "CPU ms idle/loaded"],
             rows,
         )
     )

@@ -99,17 +99,23 @@ def detect_latency(detectors: dict, frame, warmup: int, repeats: int, load) -> d
     for _ in range(warmup):
         for name in names:
             detectors[name].detect(rgb, depth)
-    times: dict = {state: {name: [] for name in names} for state in ("idle", "loaded")}
+    states = ("idle", "loaded")
+    times: dict = {state: {name: [] for name in names} for state in states}
+    cpu: dict = {state: {name: [] for name in names} for state in states}
     for r in range(repeats):
-        for state in ("idle", "loaded") if r % 2 == 0 else ("loaded", "idle"):
+        for state in states if r % 2 == 0 else states[::-1]:
             load.on() if state == "loaded" else load.off()
             k = r % len(names)
             for name in names[k:] + names[:k]:
-                start = time.perf_counter()
+                start, start_cpu = time.perf_counter(), time.process_time()
                 detectors[name].detect(rgb, depth)
                 times[state][name].append(1000 * (time.perf_counter() - start))
+                cpu[state][name].append(1000 * (time.process_time() - start_cpu))
     load.off()
     out = {state: {n: summarize(ts) for n, ts in by.items()} for state, by in times.items()}
+    # CPU time of the whole process per call (all its threads): unchanged under load means the
+    # extra wall time is waiting for a core, not extra work.
+    out["cpu"] = {state: {n: summarize(ts) for n, ts in by.items()} for state, by in cpu.items()}
     out["paired"] = {  # loaded / idle of the same round: the least noisy view
         n: statistics.median(a / b for a, b in zip(times["loaded"][n], times["idle"][n]))
         for n in names
@@ -162,6 +168,8 @@ def robot_section(args, device: torch.device, progress) -> dict:
         "latency_idle": latency["idle"],
         "latency_loaded": latency["loaded"],
         "latency_paired_ratio": latency["paired"],
+        "cpu_ms_idle": latency["cpu"]["idle"],
+        "cpu_ms_loaded": latency["cpu"]["loaded"],
         "load": {
             "busy_processes": args.load_procs,
             "loadavg_before": load_before,

@@ -216,6 +216,7 @@ def test_quick_run_has_every_section(bench, quick):
     assert robot["load"]["busy_processes"] == settings["load_procs"]
     assert set(robot["latency_paired_ratio"]) == set(robot["latency_idle"])
     assert all(v > 0 for v in robot["latency_paired_ratio"].values())
+    assert set(robot["cpu_ms_idle"]) == set(robot["cpu_ms_loaded"]) == set(robot["latency_idle"])
 
 
 def test_quick_run_ratios_are_quotients_of_their_parts(bench, quick):
