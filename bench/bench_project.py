@@ -119,6 +119,7 @@ def default_checkpoint(args, output_dir: Path) -> Path:
         "trainer.accelerator=cpu",
         "trainer.devices=1",
         "trainer.enable_model_summary=false",
+        "++trainer.enable_progress_bar=false",
         "test=false",
         "evaluate=false",
         "logger=none",
