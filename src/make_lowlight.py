@@ -4,7 +4,10 @@
 
 RGB images are darkened with ``lowlight`` (the lowlight group; see ``vergnet.data.lowlight``),
 every other file is copied unchanged, and ``<out>/lowlight_manifest.json`` records how.
-``overwrite=true`` replaces an existing ``out``. The work is ``make_lowlight_copy``.
+``overwrite=true`` replaces an existing ``out``. The work is ``lowlight_copy.make_lowlight_copy``;
+scratch folders left by an interrupted run (``.<out>.tmp-<pid>@<host>.*``) are removed by the next.
+Train or evaluate on the copy with ``lowlight=none``: ``GraspDataModule`` refuses to darken it again
+unless ``data.darken_dark_copy=true``.
 """
 
 from __future__ import annotations
@@ -16,7 +19,8 @@ import hydra
 from hydra.utils import to_absolute_path
 from omegaconf import DictConfig
 
-from vergnet.data.lowlight import LowLightConfig, make_lowlight_copy  # also registers resolvers
+from vergnet.data.lowlight import LowLightConfig  # vergnet: also registers resolvers
+from vergnet.data.lowlight_copy import make_lowlight_copy
 
 log = logging.getLogger(__name__)
 

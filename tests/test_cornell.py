@@ -204,8 +204,9 @@ def test_discover_problems_and_sorting(tmp_path):
     assert "negatives" not in records[1].extra
     assert records[2].depth_path is None and records[2].extra["pcd"].name == "pcd0104.txt"
     assert [r.object_id for r in records] == ["block0100", "block0100", "block0100", "block0200"]
-    joined = "\n".join(problems)
+    joined = "\n".join(map(str, problems))
     assert len(problems) == 3
+    assert [p.image for p in problems if p.skipped] == ["pcd0102", "pcd0103"]
     assert "pcd0101: missing pcd0101cneg.txt" in joined
     assert "pcd0102: missing pcd0102cpos.txt, skipped" in joined
     assert "pcd0103: missing pcd0103d.tiff and pcd0103.txt, skipped" in joined
@@ -220,7 +221,8 @@ def test_id_map_csv_dict_and_default(tmp_path):
     assert read_id_map(csv_path) == {100: "17", 101: "17"}
     records, problems = discover_cornell_report(tmp_path, id_map=csv_path)
     assert [r.object_id for r in records] == ["17", "17", "block0100"]
-    assert problems == ["pcd0102: not in the id map, object id block0100"]
+    assert [str(p) for p in problems] == ["pcd0102: not in the id map, object id block0100"]
+    assert not problems[0].skipped
     records = discover_cornell(tmp_path, id_map={"pcd0100": 3, 101: "4", "0102": 5})
     assert [r.object_id for r in records] == ["3", "4", "5"]
     write(tmp_path / "object_ids.csv", "image_id,object_id\npcd0100,a\npcd0101,b\npcd0102,b\n")

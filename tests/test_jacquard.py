@@ -218,12 +218,14 @@ def test_discover_generated_layouts_and_problems(tmp_path):
     assert [r.id for r in records] == ["2_aaa", "10_aaa", "0_bbb", "1_bbb", "0_eee"]
     assert [r.object_id for r in records] == ["aaa", "aaa", "bbb", "bbb", "eee"]
     assert records[1].extra == {}
-    assert sorted(problems) == [
+    assert sorted(map(str, problems)) == [
         "10_aaa: missing 10_aaa_mask.png",
         "10_aaa: missing 10_aaa_stereo_depth.tiff",
         "3_ccc: missing 3_ccc_grasps.txt, skipped",
         "4_ddd: missing 4_ddd_perfect_depth.tiff, skipped",
     ]
+    assert sorted(p.image for p in problems if p.skipped) == ["3_ccc", "4_ddd"]
+    assert {p.kind for p in problems if p.skipped} == {"missing labels", "missing depth"}
     with pytest.raises(FileNotFoundError, match="not a directory"):
         discover_jacquard(tmp_path / "nope")
 

@@ -11,14 +11,9 @@ import numpy as np
 import pytest
 import tifffile
 
-from vergnet.data import lowlight
-from vergnet.data.lowlight import (
-    MANIFEST_NAME,
-    LowLightConfig,
-    darken,
-    make_lowlight_copy,
-    sample_seed,
-)
+from vergnet.data import lowlight_copy
+from vergnet.data.lowlight import LowLightConfig, darken, sample_seed
+from vergnet.data.lowlight_copy import MANIFEST_NAME, make_lowlight_copy
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = ROOT.parent / "shared" / "data"
@@ -80,7 +75,7 @@ def test_copy_darkens_rgb_and_copies_everything_else(tmp_path):
     assert on_disk["format"] == "cornell"
     assert on_disk["counts"] == {"rgb_darkened": 2, "copied": 9, "files": 11}
     assert "sha256" in on_disk["seed_rule"] and on_disk["versions"]["vergnet"]
-    assert not list(tmp_path.glob("out.tmp-*"))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "src"]  # no scratch left
 
 
 def test_the_two_images_get_different_noise(tmp_path):
@@ -135,7 +130,7 @@ def test_existing_out_is_refused_unless_overwrite(tmp_path):
 @pytest.mark.parametrize("error", [RuntimeError("disk full"), KeyboardInterrupt()])
 def test_interruption_leaves_no_out(tmp_path, monkeypatch, error):
     src = write_cornell_tree(tmp_path / "src")
-    real = lowlight._darken_png
+    real = lowlight_copy._darken_png
     calls = []
 
     def fail_on_second(*args, **kwargs):
@@ -144,7 +139,7 @@ def test_interruption_leaves_no_out(tmp_path, monkeypatch, error):
             raise error
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(lowlight, "_darken_png", fail_on_second)
+    monkeypatch.setattr(lowlight_copy, "_darken_png", fail_on_second)
     with pytest.raises(type(error)):
         make_lowlight_copy(src, tmp_path / "out", "cornell", CFG, progress=False)
     assert len(calls) == 2  # it did fail half-way, after writing one image
@@ -160,7 +155,7 @@ def test_interrupted_overwrite_keeps_the_old_copy(tmp_path, monkeypatch):
     def boom(*args, **kwargs):
         raise RuntimeError("boom")
 
-    monkeypatch.setattr(lowlight, "_darken_png", boom)
+    monkeypatch.setattr(lowlight_copy, "_darken_png", boom)
     with pytest.raises(RuntimeError, match="boom"):
         make_lowlight_copy(src, out, "cornell", CFG, overwrite=True, progress=False)
     assert (out / MANIFEST_NAME).read_bytes() == before

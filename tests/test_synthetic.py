@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import hashlib
 import json
 import math
 import re
@@ -311,6 +312,59 @@ def test_bad_parameters_are_refused(tmp_path):
     (tmp_path / "full" / "x").write_text("x")
     with pytest.raises(FileExistsError, match="not empty"):
         syn.generate_synthetic(tmp_path / "full", num_images=2)
+
+
+# What the generator writes, pinned: pixel arrays (not PNG / TIFF bytes, which depend on the encoder
+# libraries) and the text files. A change that alters them must bump GENERATOR_VERSION (part of the
+# cache key, so stale caches are never reused) and then update these values and the folder names.
+PINNED_VERSION = 3
+PINNED_CORNELL = {
+    "01/pcd0100r.png": "48210dd76fc885d3",
+    "01/pcd0103d.tiff": "a19a04fd379b7a9e",
+    "01/pcd0107cpos.txt": "1f6a9821296ca8eb",
+    "01/pcd0105cneg.txt": "5ba6d6f10d37f446",
+    "object_ids.csv": "22503c1827a6cb25",
+    "manifest.json": "7d515a6c54d449b1",
+}
+PINNED_JACQUARD = {
+    "synth0000/2_synth0000_RGB.png": "a5fbea2bb3449742",
+    "synth0000/2_synth0000_stereo_depth.tiff": "6e28dadab3ed4fdb",
+    "synth0000/2_synth0000_grasps.txt": "1a1b8b268ea824c4",
+}
+JACQUARD = {"num_images": 3, "num_objects": 1, "layout": "jacquard", "image_size": (256, 256)}
+
+
+def _content_hash(path: Path) -> str:
+    if path.suffix == ".png":
+        data = cv2.imread(str(path), cv2.IMREAD_UNCHANGED).tobytes()
+    elif path.suffix == ".tiff":
+        data = tifffile.imread(path).tobytes()
+    else:
+        data = path.read_bytes()
+    return hashlib.sha256(data).hexdigest()[:16]
+
+
+def test_generated_output_is_pinned(cornell_dir, tmp_path):
+    assert syn.GENERATOR_VERSION == PINNED_VERSION, "update the pinned values below too"
+    assert {k: _content_hash(cornell_dir / k) for k in PINNED_CORNELL} == PINNED_CORNELL
+    jacquard = syn.generate_synthetic(tmp_path / "j", progress=False, workers=1, **JACQUARD)
+    assert {k: _content_hash(jacquard / k) for k in PINNED_JACQUARD} == PINNED_JACQUARD
+    # the cache folder names (params_key): unchanged parameters find their old caches
+    assert syn.cache_name(**CORNELL) == "cornell-ac9cc183d7"
+    assert syn.cache_name(**JACQUARD) == "jacquard-0a57092e3e"
+    assert syn.cache_name(num_images=300) == "cornell-f7f41950fc"
+
+
+def test_families_table_builds_every_family():
+    rng = np.random.default_rng(1)
+    for name, family in syn.FAMILIES.items():
+        parts = syn.objects.build_family(name, syn.objects.Draw(rng, 1.0))
+        assert parts and all(p.kind in ("rect", "ellipse", "ring") for p in parts), name
+        assert all((p.height < 0.005) == family.thin for p in parts), name  # mm high iff thin
+    assert abs(sum(syn.THICK_FAMILIES.values()) - 1) < 1e-9
+    assert abs(sum(syn.THIN_FAMILIES.values()) - 1) < 1e-9
+    with pytest.raises(ValueError, match="unknown object family"):
+        syn.objects.build_family("teapot", syn.objects.Draw(rng, 1.0))
 
 
 def test_thin_fraction_sets_the_number_of_thin_objects():

@@ -1,4 +1,4 @@
-"""Cornell Grasping Dataset reader: rectangle files, discovery of a dataset folder, loading one image.
+"""The Cornell Grasping Dataset format: rectangle files, discovery, loading one image, writing one.
 
 Layout (``<root>/<NN>/`` folders, or the files directly under ``<root>``), per image ``pcdXXXX``:
 
@@ -21,6 +21,9 @@ its neighbours; grouping by blocks (like GR-ConvNet's unshuffled contiguous spli
 every object on one side of a split. Blocks of 10 rather than 5 halve those shared objects at the
 cost of coarser groups (104 groups over pcd0000-pcd1034, plenty for a 90/10 split or 5 folds).
 Fallback ids start with "block" so they never collide with a map's ids.
+
+Writing (``write_cornell_sample``): the same files, as the synthetic generator produces them.
+``FORMAT`` registers the format (``vergnet.data.formats``).
 """
 
 from __future__ import annotations
@@ -30,18 +33,23 @@ import re
 from collections.abc import Mapping
 from pathlib import Path
 
+import cv2
 import numpy as np
+import tifffile
 import torch
 from torch import Tensor
 
-from vergnet.data.depth import inpaint_depth, read_depth, read_rgb
+from vergnet.data.depth import inpaint_depth, read_depth, read_rgb_levels
+from vergnet.data.formats import DatasetFormat, FrameToWrite
 from vergnet.data.pcd import pcd_to_depth
-from vergnet.data.sample import DataError, Sample, SampleRecord, read_text_lines
-from vergnet.grasp import corners_to_grasps
+from vergnet.data.sample import DataError, Problem, Sample, SampleRecord, read_text_lines
+from vergnet.grasp import corners_to_grasps, grasps_to_corners
 
 BLOCK_SIZE = 10
 ID_MAP_NAME = "object_ids.csv"
+RGB_SUFFIX = "r.png"
 RGB_NAME = re.compile(r"^pcd(\d+)r\.png$")
+FIRST_GENERATED_NUMBER = 100  # generated datasets start at pcd0100 in 01/, like Cornell
 _IMAGE_KEY = re.compile(r"^(?:pcd)?(\d+)$")
 
 IdMap = Mapping[str | int, str | int]
@@ -154,14 +162,14 @@ def block_object_id(image_number: int, block_size: int = BLOCK_SIZE) -> str:
 
 def discover_cornell_report(
     root: str | Path, id_map: IdMap | str | Path | None = None, block_size: int = BLOCK_SIZE
-) -> tuple[list[SampleRecord], list[str]]:
+) -> tuple[list[SampleRecord], list[Problem]]:
     """Find every Cornell image under ``root`` -> (records sorted by image number, problems).
 
     Images are ``pcdXXXXr.png`` directly under ``root`` or one folder down. An image without
     ``cpos.txt``, or with neither ``d.tiff`` nor ``pcdXXXX.txt``, is skipped; a missing ``cneg.txt``
     keeps the image (no negatives); images missing from an id map get the block fallback id. Each of
-    these is one human-readable line in ``problems``. Raises ``FileNotFoundError`` when ``root`` is
-    not a directory.
+    these is one ``Problem`` (``str()`` is a human-readable line; ``skipped`` for the first two).
+    Raises ``FileNotFoundError`` when ``root`` is not a directory.
     """
     root = Path(root)
     if not root.is_dir():
@@ -172,29 +180,32 @@ def discover_cornell_report(
     ]
     found.sort(key=lambda p: (int(RGB_NAME.match(p.name).group(1)), str(p)))
     records: list[SampleRecord] = []
-    problems: list[str] = []
+    problems: list[Problem] = []
     seen: dict[str, Path] = {}
     for rgb in found:
         number = int(RGB_NAME.match(rgb.name).group(1))
         stem = rgb.name[: -len("r.png")]  # 'pcd0100', keeping the file's own zero padding
         if stem in seen:
-            problems.append(f"{rgb}: duplicate of {seen[stem]}, skipped")
+            problems.append(
+                Problem(str(rgb), f"duplicate of {seen[stem]}, skipped", "duplicate", True)
+            )
             continue
         seen[stem] = rgb
         folder = rgb.parent
         cpos, cneg = folder / f"{stem}cpos.txt", folder / f"{stem}cneg.txt"
         tiff, cloud = folder / f"{stem}d.tiff", folder / f"{stem}.txt"
         if not cpos.is_file():
-            problems.append(f"{stem}: missing {cpos.name}, skipped")
+            problems.append(Problem(stem, f"missing {cpos.name}, skipped", "missing labels", True))
             continue
         if not tiff.is_file() and not cloud.is_file():
-            problems.append(f"{stem}: missing {tiff.name} and {cloud.name}, skipped")
+            message = f"missing {tiff.name} and {cloud.name}, skipped"
+            problems.append(Problem(stem, message, "missing depth", True))
             continue
         extra: dict[str, Path] = {}
         if cneg.is_file():
             extra["negatives"] = cneg
         else:
-            problems.append(f"{stem}: missing {cneg.name}, no negatives")
+            problems.append(Problem(stem, f"missing {cneg.name}, no negatives", "no negatives"))
         if cloud.is_file():
             extra["pcd"] = cloud
         if objects is not None and number in objects:
@@ -202,7 +213,8 @@ def discover_cornell_report(
         else:
             object_id = block_object_id(number, block_size)
             if objects is not None:
-                problems.append(f"{stem}: not in the id map, object id {object_id}")
+                message = f"not in the id map, object id {object_id}"
+                problems.append(Problem(stem, message, "not in the id map"))
         records.append(
             SampleRecord(
                 id=stem,
@@ -211,6 +223,7 @@ def discover_cornell_report(
                 depth_path=tiff if tiff.is_file() else None,
                 grasps_path=cpos,
                 extra=extra,
+                format="cornell",
             )
         )
     return records, problems
@@ -230,7 +243,7 @@ def load_cornell(record: SampleRecord) -> Sample:
     inpainted. ``Sample.skipped`` counts NaN rectangles dropped from cpos and cneg together.
     Raises ``DataError`` for unreadable files or RGB / depth of different sizes.
     """
-    rgb = read_rgb(record.rgb_path)
+    rgb, levels = read_rgb_levels(record.rgb_path)
     if record.depth_path is not None:
         depth_source = record.depth_path
         depth = read_depth(depth_source)
@@ -262,4 +275,113 @@ def load_cornell(record: SampleRecord) -> Sample:
         negatives=negatives,
         mask=None,
         skipped=skipped,
+        rgb_levels=levels,
     )
+
+
+# --------------------------------------------------------------------------------------------
+# Writing
+# --------------------------------------------------------------------------------------------
+
+
+def _write_png(path: Path, image: np.ndarray) -> None:
+    """An RGB (H, W, 3) or grey (H, W) uint8 image as a PNG (OpenCV's default compression)."""
+    bgr = cv2.cvtColor(image, cv2.COLOR_RGB2BGR) if image.ndim == 3 else image
+    if not cv2.imwrite(str(path), bgr):
+        raise OSError(f"{path}: cv2.imwrite failed")
+
+
+def write_cornell_rectangles(path: str | Path, grasps) -> None:
+    """Grasp rows ``[M, 5]`` -> a ``cpos.txt`` / ``cneg.txt``: 4 lines ``x y`` ("%.2f") per
+    rectangle, p0->p1 the opening edge, p1->p2 the jaw edge; ``M = 0`` writes an empty file."""
+    rows = torch.as_tensor(np.asarray(grasps, dtype=np.float64).reshape(-1, 5))
+    corners = grasps_to_corners(rows).numpy()
+    lines = [f"{x:.2f} {y:.2f}" for rectangle in corners for x, y in rectangle]
+    Path(path).write_text("".join(line + "\n" for line in lines))
+
+
+def _check_frame(rgb: np.ndarray, arrays: dict[str, np.ndarray]) -> tuple[int, int]:
+    if not (isinstance(rgb, np.ndarray) and rgb.dtype == np.uint8 and rgb.ndim == 3):
+        raise ValueError(f"rgb must be an (H, W, 3) uint8 array, got {getattr(rgb, 'shape', rgb)}")
+    if rgb.shape[2] != 3:
+        raise ValueError(f"rgb must be an (H, W, 3) uint8 array, got shape {rgb.shape}")
+    for name, array in arrays.items():
+        if np.shape(array) != rgb.shape[:2]:
+            raise ValueError(f"{name} shape {np.shape(array)} != rgb shape {rgb.shape[:2]}")
+    return rgb.shape[:2]
+
+
+def _check_rows(name: str, rows) -> np.ndarray:
+    rows = np.asarray(rows, dtype=np.float64)
+    if rows.size and (rows.ndim != 2 or rows.shape[1] != 5):
+        raise ValueError(f"{name} must be grasp rows [N, 5], got shape {rows.shape}")
+    if not np.isfinite(rows).all():
+        raise ValueError(f"{name} holds non-finite values")
+    return rows.reshape(-1, 5)
+
+
+def write_cornell_sample(
+    out_dir: str | Path, number: int, rgb, depth_m, positives, negatives=None
+) -> str:
+    """Write one image in Cornell's layout -> its image id ``pcd<number>`` (4+ digits).
+
+    Files go to ``out_dir/<number // 100:02d>/`` (created; ``out_dir`` must exist): ``r.png`` from
+    ``rgb`` (H, W, 3) uint8 RGB, ``d.tiff`` from ``depth_m`` (H, W) float32 metres with holes as
+    0 (uncompressed, as Cornell's), ``cpos.txt`` / ``cneg.txt`` from grasp rows ``[N, 5]``
+    (GUIDE §2; ``negatives=None`` writes an empty ``cneg.txt``). Raises ``ValueError`` for arrays
+    of the wrong type or shape.
+    """
+    _check_frame(rgb, {"depth_m": depth_m})
+    positives = _check_rows("positives", positives)
+    negatives = _check_rows("negatives", np.zeros((0, 5)) if negatives is None else negatives)
+    if int(number) != number or number < 0:
+        raise ValueError(f"number must be a non-negative integer, got {number!r}")
+    where = Path(out_dir) / f"{number // 100:02d}"
+    where.mkdir(exist_ok=True)  # not parents: a removed scratch folder is not re-created
+    stem = f"pcd{number:04d}"
+    _write_png(where / f"{stem}r.png", rgb)
+    depth = np.asarray(depth_m, dtype=np.float32)
+    tifffile.imwrite(where / f"{stem}d.tiff", depth, metadata=None)
+    write_cornell_rectangles(where / f"{stem}cpos.txt", positives)
+    write_cornell_rectangles(where / f"{stem}cneg.txt", negatives)
+    return stem
+
+
+def write_id_map(out_dir: str | Path, rows: list[tuple[str, str]]) -> None:
+    """``object_ids.csv`` (``image_id,object_id`` with a header) for object-wise splits."""
+    lines = ["image_id,object_id"] + [f"{image},{obj}" for image, obj in rows]
+    (Path(out_dir) / ID_MAP_NAME).write_text("\n".join(lines) + "\n")
+
+
+def _write_generated(out_dir: Path, frame: FrameToWrite) -> str:
+    """A generated image: numbered from pcd0100 by its index; the sensor depth (holes 0)."""
+    return write_cornell_sample(
+        out_dir,
+        FIRST_GENERATED_NUMBER + frame.index,
+        frame.rgb,
+        frame.sensor_depth,
+        frame.grasps,
+        frame.negatives,
+    )
+
+
+def _discover(root: Path, options: dict) -> tuple[list[SampleRecord], list[Problem]]:
+    return discover_cornell_report(root, id_map=options.get("id_map"))
+
+
+def _load(record: SampleRecord, options: dict) -> Sample:
+    return load_cornell(record)
+
+
+FORMAT = DatasetFormat(
+    name="cornell",
+    rgb_pattern=RGB_NAME,
+    rgb_suffix=RGB_SUFFIX,
+    rgb_globs=("pcd*r.png", "*/pcd*r.png"),
+    default_image_size=(480, 640),
+    discover=_discover,
+    load=_load,
+    write_sample=_write_generated,
+    write_index=write_id_map,
+    has_negatives=True,
+)

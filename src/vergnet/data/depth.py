@@ -75,6 +75,11 @@ def read_rgb(path: str | Path) -> np.ndarray:
     8- and 16-bit files are scaled by their maximum; grey images are repeated on 3 channels, an
     alpha channel is dropped. Raises ``DataError`` for missing, empty, truncated or corrupt files.
     """
+    return read_rgb_levels(path)[0]
+
+
+def read_rgb_levels(path: str | Path) -> tuple[np.ndarray, int]:
+    """``read_rgb`` and the file's full scale (255 for 8 bits, 65535 for 16, 1 for float)."""
     path = Path(path)
     image = _decode_image(path)
     if image.ndim == 2:
@@ -85,7 +90,8 @@ def read_rgb(path: str | Path) -> np.ndarray:
         image = cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
     else:
         raise DataError(path, f"expected a grey, RGB or RGBA image, got shape {image.shape}")
-    return np.ascontiguousarray(_to_unit_float(image, path))
+    levels = int(np.iinfo(image.dtype).max) if np.issubdtype(image.dtype, np.integer) else 1
+    return np.ascontiguousarray(_to_unit_float(image, path)), levels
 
 
 def read_mask(path: str | Path) -> np.ndarray:

@@ -1,4 +1,4 @@
-"""Jacquard dataset reader: grasp files, discovery of a dataset folder, loading one image.
+"""The Jacquard dataset format: grasp files, discovery, loading one image, writing one.
 
 Layout: ``<root>/<object>/<i>_<object>_<kind>`` (also ``<root>/<part>/<object>/...``, as in the
 released ``Jacquard_Dataset_<k>`` parts), 1024x1024 rendered scenes, per image:
@@ -16,6 +16,9 @@ Angle sign: Jacquard's theta turns the other way from ours, so rows are read wit
 samples the centre lies on the object mask and both finger positions (the midpoints of the jaw
 edges) off it for 72 % of the grasps with the flip, against 30 % without; drawn over the images the
 flipped rectangles cross the objects, the unflipped ones run along them.
+
+Writing (``write_jacquard_sample``): the same five files for one image, e.g. from a simulator or
+the synthetic generator. ``FORMAT`` registers the format (``vergnet.data.formats``).
 """
 
 from __future__ import annotations
@@ -24,15 +27,19 @@ import re
 from pathlib import Path
 from typing import Literal
 
+import cv2
 import numpy as np
+import tifffile
 import torch
 from torch import Tensor
 
-from vergnet.data.depth import inpaint_depth, read_depth, read_mask, read_rgb
-from vergnet.data.sample import DataError, Sample, SampleRecord, read_text_lines
-from vergnet.grasp import jacquard_to_grasps
+from vergnet.data.depth import inpaint_depth, read_depth, read_mask, read_rgb_levels
+from vergnet.data.formats import DatasetFormat, FrameToWrite
+from vergnet.data.sample import DataError, Problem, Sample, SampleRecord, read_text_lines
+from vergnet.grasp import grasps_to_jacquard, jacquard_to_grasps
 
 FLIP_ANGLE = True  # Jacquard theta -> our angle: negate (see the module docstring)
+RGB_SUFFIX = "_RGB.png"
 RGB_NAME = re.compile(r"^(\d+)_(.+)_RGB\.png$")
 
 
@@ -58,13 +65,13 @@ def load_jacquard_grasps(path: str | Path) -> Tensor:
     return jacquard_to_grasps(torch.from_numpy(rows), flip_angle=FLIP_ANGLE).float()
 
 
-def discover_jacquard_report(root: str | Path) -> tuple[list[SampleRecord], list[str]]:
+def discover_jacquard_report(root: str | Path) -> tuple[list[SampleRecord], list[Problem]]:
     """Find every Jacquard image under ``root`` -> (records sorted by object then index, problems).
 
     Images are ``<object>/<i>_<object>_RGB.png`` one or two folders below ``root``; the object id is
     the folder name; ``depth_path`` is the perfect depth, ``extra`` holds "mask" and "stereo_depth".
     An image without ``_grasps.txt`` or ``_perfect_depth.tiff`` is skipped; a missing mask or stereo
-    depth keeps the image (``extra`` lacks the key). Each of these is one line in ``problems``.
+    depth keeps the image (``extra`` lacks the key). Each of these is one ``Problem``.
     Raises ``FileNotFoundError`` for a missing root.
     """
     root = Path(root)
@@ -77,12 +84,14 @@ def discover_jacquard_report(root: str | Path) -> tuple[list[SampleRecord], list
     ]
     found.sort(key=lambda p: (p.parent.name, int(RGB_NAME.match(p.name).group(1)), str(p)))
     records: list[SampleRecord] = []
-    problems: list[str] = []
+    problems: list[Problem] = []
     seen: dict[str, Path] = {}
     for rgb in found:
         stem = rgb.name[: -len("_RGB.png")]  # '<i>_<object>'
         if stem in seen:
-            problems.append(f"{rgb}: duplicate of {seen[stem]}, skipped")
+            problems.append(
+                Problem(str(rgb), f"duplicate of {seen[stem]}, skipped", "duplicate", True)
+            )
             continue
         seen[stem] = rgb
         folder = rgb.parent
@@ -91,17 +100,23 @@ def discover_jacquard_report(root: str | Path) -> tuple[list[SampleRecord], list
         stereo = folder / f"{stem}_stereo_depth.tiff"
         mask = folder / f"{stem}_mask.png"
         if not grasps.is_file():
-            problems.append(f"{stem}: missing {grasps.name}, skipped")
+            problems.append(
+                Problem(stem, f"missing {grasps.name}, skipped", "missing labels", True)
+            )
             continue
         if not perfect.is_file():
-            problems.append(f"{stem}: missing {perfect.name}, skipped")
+            problems.append(
+                Problem(stem, f"missing {perfect.name}, skipped", "missing depth", True)
+            )
             continue
         extra: dict[str, Path] = {}
         for key, path in (("mask", mask), ("stereo_depth", stereo)):
             if path.is_file():
                 extra[key] = path
             else:
-                problems.append(f"{stem}: missing {path.name}")
+                problems.append(
+                    Problem(stem, f"missing {path.name}", f"no {key.replace('_', ' ')}")
+                )
         records.append(
             SampleRecord(
                 id=stem,
@@ -110,6 +125,7 @@ def discover_jacquard_report(root: str | Path) -> tuple[list[SampleRecord], list
                 depth_path=perfect,
                 grasps_path=grasps,
                 extra=extra,
+                format="jacquard",
             )
         )
     return records, problems
@@ -136,7 +152,7 @@ def load_jacquard(record: SampleRecord, depth: Literal["perfect", "stereo"] = "p
         raise ValueError(f"depth must be 'perfect' or 'stereo', got {depth!r}")
     if depth_path is None:
         raise DataError(record.rgb_path, f"no {depth} depth file for {record.id}")
-    rgb = read_rgb(record.rgb_path)
+    rgb, levels = read_rgb_levels(record.rgb_path)
     depth_map = read_depth(depth_path)
     try:
         depth_map = inpaint_depth(depth_map)
@@ -160,4 +176,124 @@ def load_jacquard(record: SampleRecord, depth: Literal["perfect", "stereo"] = "p
         negatives=torch.zeros(0, 5),
         mask=mask,
         skipped=0,
+        rgb_levels=levels,
     )
+
+
+# --------------------------------------------------------------------------------------------
+# Writing
+# --------------------------------------------------------------------------------------------
+
+GENERATED_OBJECT_PREFIX = "synth"  # generated datasets name their objects synth0000, synth0001, ...
+
+
+def generated_object_name(object_id: int) -> str:
+    return f"{GENERATED_OBJECT_PREFIX}{object_id:04d}"
+
+
+def _write_png(path: Path, image: np.ndarray) -> None:
+    bgr = cv2.cvtColor(image, cv2.COLOR_RGB2BGR) if image.ndim == 3 else image
+    if not cv2.imwrite(str(path), bgr):
+        raise OSError(f"{path}: cv2.imwrite failed")
+
+
+def write_jacquard_sample(
+    out_dir: str | Path,
+    number: int,
+    object_name: str,
+    rgb_uint8: np.ndarray,
+    perfect_depth_m: np.ndarray,
+    stereo_depth_m: np.ndarray,
+    mask_bool: np.ndarray,
+    grasps,
+) -> str:
+    """Write one image in Jacquard's layout -> its image id ``<number>_<object_name>``.
+
+    Files go to ``out_dir/<object_name>/`` (created; ``out_dir`` must exist), named
+    ``<number>_<object_name>_<kind>``:
+
+    - ``_RGB.png`` from ``rgb_uint8`` (H, W, 3) uint8 in R, G, B order;
+    - ``_perfect_depth.tiff`` from ``perfect_depth_m`` (H, W) metres, float32, LZW (as Jacquard);
+    - ``_stereo_depth.tiff`` from ``stereo_depth_m`` (H, W) metres; pixels without a reading
+      (<= 0, NaN or infinite) are written as -1, Jacquard's invalid value; float32, LZW;
+    - ``_mask.png`` from ``mask_bool`` (H, W) bool, as 0 / 255;
+    - ``_grasps.txt`` from ``grasps`` (Tensor or array ``[N, 5]`` rows ``(x, y, angle, opening,
+      jaw)`` in pixels and radians, GUIDE §2), one ``x;y;theta;w;h`` line each ("%.3f", theta in
+      degrees with Jacquard's sign, so ``load_jacquard_grasps`` reads the same rows back).
+
+    Raises ``ValueError`` for arrays of the wrong type or shape, a negative ``number`` or an
+    ``object_name`` that is empty or holds a path separator.
+    """
+    shape = rgb_uint8.shape[:2] if isinstance(rgb_uint8, np.ndarray) else None
+    if not (isinstance(rgb_uint8, np.ndarray) and rgb_uint8.dtype == np.uint8):
+        raise ValueError(f"rgb_uint8 must be an (H, W, 3) uint8 array, got {type(rgb_uint8)}")
+    if rgb_uint8.ndim != 3 or rgb_uint8.shape[2] != 3:
+        raise ValueError(f"rgb_uint8 must be (H, W, 3), got shape {rgb_uint8.shape}")
+    for name, array in (
+        ("perfect_depth_m", perfect_depth_m),
+        ("stereo_depth_m", stereo_depth_m),
+        ("mask_bool", mask_bool),
+    ):
+        if np.shape(array) != shape:
+            raise ValueError(f"{name} shape {np.shape(array)} != rgb shape {shape}")
+    if int(number) != number or number < 0:
+        raise ValueError(f"number must be a non-negative integer, got {number!r}")
+    if not object_name or "/" in object_name or "\\" in object_name:
+        raise ValueError(f"object_name must be a non-empty folder name, got {object_name!r}")
+    rows = grasps if isinstance(grasps, torch.Tensor) else torch.from_numpy(np.asarray(grasps))
+    rows = rows.reshape(-1, 5)
+    if not torch.isfinite(rows).all():
+        raise ValueError("grasps hold non-finite values")
+    where = Path(out_dir) / object_name
+    where.mkdir(exist_ok=True)  # not parents: a removed scratch folder is not re-created
+    stem = f"{int(number)}_{object_name}"
+    _write_png(where / f"{stem}_RGB.png", rgb_uint8)
+    _write_png(where / f"{stem}_mask.png", np.asarray(mask_bool).astype(np.uint8) * 255)
+    perfect = np.asarray(perfect_depth_m, dtype=np.float32)
+    tifffile.imwrite(
+        where / f"{stem}_perfect_depth.tiff", perfect, compression="lzw", metadata=None
+    )
+    stereo = np.asarray(stereo_depth_m)
+    stereo = np.where(np.isfinite(stereo) & (stereo > 0), stereo, -1.0).astype(np.float32)
+    tifffile.imwrite(where / f"{stem}_stereo_depth.tiff", stereo, compression="lzw", metadata=None)
+    lines = grasps_to_jacquard(rows).numpy()
+    (where / f"{stem}_grasps.txt").write_text(
+        "".join(";".join(f"{v:.3f}" for v in row) + "\n" for row in lines)
+    )
+    return stem
+
+
+def _write_generated(out_dir: Path, frame: FrameToWrite) -> str:
+    """A generated image: object folder synthNNNN, numbered within its object."""
+    return write_jacquard_sample(
+        out_dir,
+        frame.view,
+        generated_object_name(frame.object_id),
+        frame.rgb,
+        frame.depth,
+        frame.sensor_depth,
+        frame.mask,
+        frame.grasps,
+    )
+
+
+def _discover(root: Path, options: dict) -> tuple[list[SampleRecord], list[Problem]]:
+    return discover_jacquard_report(root)
+
+
+def _load(record: SampleRecord, options: dict) -> Sample:
+    return load_jacquard(record, depth=options.get("depth_source") or "perfect")
+
+
+FORMAT = DatasetFormat(
+    name="jacquard",
+    rgb_pattern=RGB_NAME,
+    rgb_suffix=RGB_SUFFIX,
+    rgb_globs=("*/*_RGB.png", "*/*/*_RGB.png"),
+    default_image_size=(1024, 1024),
+    discover=_discover,
+    load=_load,
+    write_sample=_write_generated,
+    write_index=None,
+    has_negatives=False,
+)

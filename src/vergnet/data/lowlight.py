@@ -20,7 +20,9 @@ Noise is independent per pixel and per channel and drawn in channel-first order 
 seed gives the same image for numpy (H, W, 3) and torch (3, H, W) inputs and on any device.
 ``sample_seed`` derives a per-image seed from a base seed and the image id (with hashlib, not
 Python's salted ``hash``), so an online-darkened test set is identical across runs, processes and
-models, and equals the offline copy that ``make_lowlight_copy`` writes (up to its 8-bit rounding).
+models. ``darken_to_levels`` darkens a whole frame and rounds it to the file's bit depth: the one
+function behind both the offline copies (``lowlight_copy.make_lowlight_copy``) and the online
+validation / test images, which are therefore bit-identical to reading the copy.
 
 ``darken_physical`` is the more realistic alternative: photo-electrons are Poisson distributed
 (shot noise, whose variance grows with the signal, unlike the paper's signal-independent
@@ -30,23 +32,12 @@ Gaussian), the readout adds Gaussian read noise, and the ADC quantises to ``bits
 from __future__ import annotations
 
 import hashlib
-import importlib.metadata
-import json
 import math
-import os
-import secrets
-import shutil
 from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, fields
-from datetime import datetime, timezone
-from pathlib import Path
 
-import cv2
 import numpy as np
 import torch
-from tqdm import tqdm
-
-from vergnet.data.sample import DataError
 
 # Paper model defaults (module docstring gives the reasons).
 DEFAULT_GAMMA = 1.5
@@ -64,15 +55,6 @@ DEFAULT_READ_NOISE = 2.0
 DEFAULT_BITS = 8
 
 MODES = ("none", "gamma", "physical")
-FORMATS = ("cornell", "jacquard")
-RGB_SUFFIX = {"cornell": "r.png", "jacquard": "_RGB.png"}  # what makes a file an RGB image
-MANIFEST_NAME = "lowlight_manifest.json"
-SEED_RULE = (
-    "seed = sample_seed(lowlight.seed, image_id): the first 8 bytes (big-endian) of "
-    "sha256(f'{lowlight.seed}:{image_id}'), masked to 63 bits, seeds a CPU torch.Generator; "
-    "image_id = the RGB file name without 'r.png' (Cornell, e.g. pcd0100) or '_RGB.png' "
-    "(Jacquard, e.g. 0_<object>)"
-)
 
 
 # -----------------------------------------------------------------------------
@@ -321,143 +303,22 @@ class LowLightConfig:
 
 
 # -----------------------------------------------------------------------------
-# Offline copies: a darkened dataset in the source's own format
+# A darkened frame as an image file stores it
 
 
-def image_id(path: str | Path, fmt: str) -> str:
-    """The id an RGB file's seed is derived from: its name without the format's RGB suffix."""
-    name = Path(path).name
-    suffix = RGB_SUFFIX[fmt]
-    if not name.endswith(suffix) or len(name) == len(suffix):
-        raise ValueError(f"{path}: not a {fmt} RGB file (expected a name ending in {suffix!r})")
-    return name[: -len(suffix)]
+def darken_to_levels(rgb: np.ndarray, cfg: LowLightConfig, seed: int, levels: int = 255):
+    """Darken an (H, W, 3) float32 RGB frame with ``cfg`` and ``seed``, round to ``levels``.
 
-
-def _darken_png(src: Path, dst: Path, cfg: LowLightConfig, seed: int) -> None:
-    """Read an 8/16-bit colour PNG, darken it in float RGB, round back to its depth, write a PNG."""
-    raw = cv2.imread(str(src), cv2.IMREAD_UNCHANGED)
-    if raw is None:
-        raise DataError(src, "cannot be read as an image")
-    if raw.ndim != 3 or raw.shape[2] != 3:
-        raise DataError(src, f"expected a 3-channel colour image, got shape {raw.shape}")
-    if raw.dtype not in (np.uint8, np.uint16):
-        raise DataError(src, f"expected an 8- or 16-bit image, got dtype {raw.dtype}")
-    full_scale = np.iinfo(raw.dtype).max
-    rgb = raw[:, :, ::-1].astype(np.float32) / full_scale  # cv2 reads BGR
-    dark = cfg.apply(rgb, seed=seed)
-    encoded = np.round(dark * full_scale).astype(raw.dtype)[:, :, ::-1]
-    if not cv2.imwrite(str(dst), np.ascontiguousarray(encoded)):
-        raise OSError(f"{dst}: cv2.imwrite failed")
-
-
-def _versions() -> dict:
-    try:
-        vergnet_version = importlib.metadata.version("vergnet")
-    except importlib.metadata.PackageNotFoundError:
-        vergnet_version = "unknown"
-    return {
-        "vergnet": vergnet_version,
-        "torch": torch.__version__,
-        "numpy": np.__version__,
-        "opencv": cv2.__version__,
-    }
-
-
-def make_lowlight_copy(
-    src: str | Path,
-    out: str | Path,
-    fmt: str,
-    lowlight_cfg: LowLightConfig | Mapping,
-    overwrite: bool = False,
-    progress: bool = True,
-) -> dict:
-    """Write a low-light copy of the dataset under ``src`` to ``out``, in the same format.
-
-    Every RGB file (Cornell ``*r.png``, Jacquard ``*_RGB.png``) is darkened with
-    ``lowlight_cfg.apply`` and the per-image seed ``seed_for(image_id(file))``, then rounded back
-    to the PNG's bit depth; every other file (depth, grasps, masks, point clouds, object_ids.csv, …)
-    is copied byte for byte (a real copy, not a link). ``out/lowlight_manifest.json`` records the
-    parameters, the seed rule, counts and versions. The copy is built in ``<out>.tmp-<random>`` and
-    renamed to ``out`` only when complete, so an interrupted run leaves no ``out`` (a killed process
-    can leave the ``.tmp-`` folder, which is never mistaken for a dataset). An existing ``out`` is
-    an error unless ``overwrite``; it is replaced only after the new copy is complete.
-    Returns the manifest dict.
+    Returns the integer codes (uint8 for ``levels`` <= 255, else uint16) that an image file of that
+    depth stores: ``round(cfg.apply(rgb, seed) * levels)``. The noise is drawn for exactly the
+    pixels given, so the same frame, config and seed give the same codes wherever this runs.
+    ``codes / levels`` (float32) is what reading such a file gives back.
     """
-    cfg = LowLightConfig.from_mapping(lowlight_cfg)
-    if cfg.mode == "none":
-        raise ValueError(
-            "lowlight.mode is 'none': a low-light copy needs mode 'gamma' or 'physical'"
-        )
-    if fmt not in FORMATS:
-        raise ValueError(f"data.format must be one of {FORMATS}, got {fmt!r}")
-    src, out = Path(src).resolve(), Path(out).resolve()
-    if not src.is_dir():
-        raise FileNotFoundError(f"data.root {src}: not a directory")
-    if out == src or src in out.parents or out in src.parents:
-        raise ValueError(f"out {out} and data.root {src} must not contain each other")
-    if (src / MANIFEST_NAME).exists():
-        raise ValueError(
-            f"data.root {src} is already a low-light copy ({MANIFEST_NAME}); use the original"
-        )
-    if out.exists() and not overwrite:
-        raise FileExistsError(f"out {out} already exists (pass overwrite=true to replace it)")
-    if out.exists() and not out.is_dir():
-        raise FileExistsError(f"out {out} exists and is not a directory")
+    dark = cfg.apply(rgb, seed=seed)
+    dtype = np.uint8 if levels <= 255 else np.uint16
+    return np.round(dark * levels).astype(dtype)
 
-    files = sorted(p for p in src.rglob("*") if p.is_file())
-    suffix = RGB_SUFFIX[fmt]
-    rgb_files = [p for p in files if p.name.endswith(suffix)]
-    if not rgb_files:
-        raise ValueError(f"data.root {src}: no {fmt} RGB images (*{suffix}); is data.format right?")
-    ids = [image_id(p, fmt) for p in rgb_files]
-    if len(set(ids)) != len(ids):
-        raise ValueError(
-            f"data.root {src}: two RGB files share an image id, their noise would repeat"
-        )
 
-    out.parent.mkdir(parents=True, exist_ok=True)
-    token = secrets.token_hex(4)
-    tmp = out.parent / f"{out.name}.tmp-{token}"
-    tmp.mkdir()
-    try:
-        n_dark = n_copied = 0
-        for path in tqdm(files, desc=f"low-light {fmt}", unit="file", disable=not progress):
-            dst = tmp / path.relative_to(src)
-            dst.parent.mkdir(parents=True, exist_ok=True)
-            if path.name.endswith(suffix):
-                _darken_png(path, dst, cfg, cfg.seed_for(image_id(path, fmt)))
-                n_dark += 1
-            else:
-                shutil.copy2(path, dst)
-                n_copied += 1
-        manifest = {
-            "kind": "vergnet-lowlight-copy",
-            "manifest_version": 1,
-            "created_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
-            "source_root": str(src),
-            "out": str(out),
-            "format": fmt,
-            "lowlight": cfg.to_dict(),
-            "seed_rule": SEED_RULE,
-            "rgb_rule": f"*{suffix} darkened in float RGB, rounded to the PNG's bit depth",
-            "counts": {"rgb_darkened": n_dark, "copied": n_copied, "files": n_dark + n_copied},
-            "versions": _versions(),
-        }
-        (tmp / MANIFEST_NAME).write_text(json.dumps(manifest, indent=2) + "\n")
-        if out.exists():
-            if not overwrite:  # appeared while we worked: never rename over someone else's data
-                raise FileExistsError(f"out {out} appeared while the copy was being written")
-            trash = out.parent / f"{out.name}.old-{token}"
-            os.replace(out, trash)
-            try:
-                os.replace(tmp, out)
-            except BaseException:
-                os.replace(trash, out)
-                raise
-            shutil.rmtree(trash, ignore_errors=True)
-        else:
-            os.replace(tmp, out)
-    except BaseException:  # KeyboardInterrupt too: no half-written copy stays behind
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return manifest
+def from_levels(codes: np.ndarray, levels: int) -> np.ndarray:
+    """Integer codes -> float32 in [0, 1], exactly as ``depth.read_rgb`` scales a file's pixels."""
+    return codes.astype(np.float32) / float(levels)

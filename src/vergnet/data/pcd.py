@@ -30,10 +30,8 @@ Files are written to a temporary name and renamed, so an interrupted run leaves 
 from __future__ import annotations
 
 import argparse
-import os
 import re
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -42,6 +40,7 @@ from tqdm import tqdm
 
 from vergnet.data.depth import inpaint_depth
 from vergnet.data.sample import DataError, read_text_lines
+from vergnet.io import atomic_write
 
 CORNELL_SHAPE = (480, 640)  # (rows, cols) of every Cornell image
 PCD_NAME = re.compile(r"^pcd(\d+)\.txt$")
@@ -165,16 +164,8 @@ def pcd_to_depth(
 
 
 def write_tiff_atomic(path: str | Path, array: np.ndarray) -> None:
-    """Write ``array`` as a TIFF at ``path`` via a temporary file + ``os.replace`` (no half files)."""
-    path = Path(path)
-    handle, temp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".tmp")
-    os.close(handle)
-    try:
-        tifffile.imwrite(temp, array)
-        os.replace(temp, path)
-    except BaseException:
-        Path(temp).unlink(missing_ok=True)
-        raise
+    """Write ``array`` as a TIFF at ``path`` atomically (``vergnet.io.atomic_write``: no half files)."""
+    atomic_write(path, lambda temp: tifffile.imwrite(temp, array))
 
 
 def find_point_clouds(root: str | Path) -> list[Path]:

@@ -18,17 +18,12 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from vergnet.data.cornell import discover_cornell, load_cornell
-from vergnet.data.jacquard import discover_jacquard, load_jacquard
+from vergnet.data.formats import format_names, reader_for
 from vergnet.data.sample import Sample, SampleRecord
 from vergnet.data.synthetic import MANIFEST, ensure_synthetic
 from vergnet.grasp import compose, scale_matrix, transform_grasps, translation_matrix
 from vergnet.viz import GREEN, RED, YELLOW, colorize, draw_grasps, image_grid, save_png
 
-READERS = {
-    "cornell": (discover_cornell, load_cornell),
-    "jacquard": (discover_jacquard, load_jacquard),
-}
 PROJECT_ROOT = Path(__file__).resolve().parents[3]
 REAL_ROOT = PROJECT_ROOT.parent / "shared" / "data"
 
@@ -95,7 +90,7 @@ def render_records(
     prefix: str,
     root: Path,
 ) -> tuple[list[np.ndarray], list[str]]:
-    load = READERS[layout][1]
+    load = reader_for(layout)[1]
     about = _descriptions(root)
     tiles, labels = [], []
     for record in records:
@@ -115,7 +110,7 @@ def main(argv: list[str] | None = None) -> Path:
     parser = argparse.ArgumentParser(
         description=__doc__.split("\n\n")[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
     )
-    parser.add_argument("--layout", choices=sorted(READERS), default="cornell")
+    parser.add_argument("--layout", choices=format_names(), default="cornell")
     parser.add_argument(
         "--root", type=Path, default=None, help="dataset folder (omit with --synthetic)"
     )
@@ -154,7 +149,7 @@ def main(argv: list[str] | None = None) -> Path:
         root = ensure_synthetic(
             args.synthetic_root, layout=args.layout, num_images=args.num_images, seed=args.seed
         )
-    discover = READERS[args.layout][0]
+    discover = reader_for(args.layout)[0]
     records = discover(root)
     if not records:
         raise FileNotFoundError(f"{root}: no {args.layout} samples found")

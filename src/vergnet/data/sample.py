@@ -1,8 +1,9 @@
 """What every dataset reader produces: cheap records (paths) and loaded samples (arrays).
 
-Readers (``cornell.py``, ``jacquard.py``) turn a directory layout into ``SampleRecord``s with
-``discover_*`` and a record into a ``Sample`` with ``load_*``; the synthetic generator writes the real
-on-disk formats, so the same readers serve synthetic and real data.
+Readers (``cornell.py``, ``jacquard.py``, registered in ``formats.py``) turn a directory layout into
+``SampleRecord``s with ``discover_*`` (and ``Problem``s: what they skipped or noted) and a record
+into a ``Sample`` with ``load_*``; the synthetic generator writes the real on-disk formats, so the
+same readers serve synthetic and real data.
 """
 
 from __future__ import annotations
@@ -42,12 +43,28 @@ def read_text_lines(
     return lines
 
 
+@dataclass(frozen=True)
+class Problem:
+    """Something wrong with one image: ``kind`` groups them in the data summary.
+
+    ``skipped``: the image is left out of the dataset; otherwise it is kept and this is a note.
+    """
+
+    image: str
+    message: str
+    kind: str = "note"
+    skipped: bool = False
+
+    def __str__(self) -> str:
+        return f"{self.image}: {self.message}"
+
+
 @dataclass
 class SampleRecord:
     """Where one image's files are; nothing is read yet.
 
     ``extra`` holds format-specific paths (e.g. Cornell ``negatives`` / ``pcd``, Jacquard ``mask`` /
-    ``stereo_depth``).
+    ``stereo_depth``); ``format`` names the reader that loads it (``formats.get_format``).
     """
 
     id: str
@@ -56,6 +73,7 @@ class SampleRecord:
     depth_path: Path | None
     grasps_path: Path
     extra: dict[str, Path] = field(default_factory=dict)
+    format: str = ""
 
 
 @dataclass
@@ -65,7 +83,8 @@ class Sample:
     rgb: (H, W, 3) float32 in [0, 1]; depth: (H, W) float32 metres, holes filled;
     grasps: Tensor[M, 5] positive grasp rows; negatives: Tensor[K, 5] (may be empty);
     mask: (H, W) bool object mask when the dataset has one; skipped: rectangles dropped while
-    reading (e.g. Cornell ``NaN`` rectangles).
+    reading (e.g. Cornell ``NaN`` rectangles); rgb_levels: full scale of the RGB file (255 for an
+    8-bit PNG, 65535 for 16 bits), what an offline low-light copy rounds to.
     """
 
     id: str
@@ -76,3 +95,4 @@ class Sample:
     negatives: torch.Tensor
     mask: np.ndarray | None = None
     skipped: int = 0
+    rgb_levels: int = 255
