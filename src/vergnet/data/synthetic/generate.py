@@ -265,6 +265,7 @@ def generate_synthetic(
                 results.append(result)
                 bar.update()
     bar.close()
+    results.sort(key=lambda r: r["index"])
 
     objects = {}
     for result in results:
