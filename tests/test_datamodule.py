@@ -56,14 +56,16 @@ def test_modality_channels(synthetic_root, modality, channels):
     assert dm.in_channels == channels and dm.dataset("val")[0]["x"].shape[0] == channels
 
 
-def test_eval_is_deterministic_and_unaugmented_train_is_not(synthetic_root):
+def test_eval_is_deterministic_and_train_varies_by_item_seed(synthetic_root):
     a, b = make_dm(synthetic_root), make_dm(synthetic_root)
     for split in ("val", "test"):
         x1, x2 = a.dataset(split)[0], b.dataset(split)[0]
         torch.testing.assert_close(x1["x"], x2["x"])  # same noise: per-image seed
         torch.testing.assert_close(x1["matrix"], x2["matrix"])  # no augmentation
     train = a.dataset("train")
-    assert not torch.equal(train[0]["x"], train[0]["x"])  # fresh noise and augmentation
+    torch.testing.assert_close(train[(0, 7)]["x"], train[(0, 7)]["x"])  # one seed, one item
+    assert not torch.equal(train[(0, 7)]["x"], train[(0, 8)]["x"])  # noise and augmentation
+    assert not torch.equal(train[(0, 7)]["matrix"], train[(0, 8)]["matrix"])
 
 
 def test_grasps_follow_the_crop(synthetic_root):
@@ -78,13 +80,15 @@ def test_grasps_follow_the_crop(synthetic_root):
 
 
 def test_window_darkening_equals_full_frame_darkening(synthetic_root):
-    """Without noise, darkening only the crop's source window gives exactly the full-frame result."""
+    """Without noise, darkening only the training crop's source window gives the full-frame result
+    (gamma curve, then rounding to 8 bits as an image file stores it)."""
     dm = make_dm(synthetic_root, lowlight={"mode": "gamma", "gamma": 1.8, "noise_std": 0.0})
-    ds = dm.dataset("test")
-    item = ds[0]
+    ds = dm.dataset("train")
+    item = ds[(0, 5)]
     sample = ds.load(ds.records[0])
     rgb = sample.rgb.astype(np.float32) / 255.0 if sample.rgb.dtype == np.uint8 else sample.rgb
-    full = prepare_frame(rgb**1.8, sample.depth, item["matrix"].double(), 64, "rgbd")
+    dark = np.round(rgb**1.8 * 255).astype(np.uint8).astype(np.float32) / 255
+    full = prepare_frame(dark, sample.depth, item["matrix"].double(), 64, "rgbd")
     torch.testing.assert_close(item["x"], full["x"], atol=2e-6, rtol=0)
     x0, y0, x1, y1 = source_window(item["matrix"].double(), 64, sample.depth.shape)
     assert (x1 - x0) * (y1 - y0) < sample.depth.size  # it is a real saving

@@ -40,18 +40,17 @@ def test_experiments_compose_at_both_scales(name, axes, scale):
     assert cfg.hydra.mode.name == "MULTIRUN"
     params = sweep_params(cfg)
     assert {k: len(v.split(",")) for k, v in params.items()} == axes
-    if scale == "cpu":  # the synthetic data in the experiment's own format, half-width networks
-        assert cfg.data.synthetic is not None and cfg.width == 0.5 and cfg.data.input_size == 112
+    # A size preset never changes the data source: the table experiments pick the real dataset
+    # at every scale, the ablation keeps the default (synthetic) data.
+    assert (cfg.data.synthetic is None) == (name != "ablation")
+    if scale == "cpu":  # half-width networks
+        assert cfg.width == 0.5 and cfg.data.input_size == 112
     elif scale == "smoke":
-        assert (
-            cfg.data.synthetic.num_images == 96
-            and cfg.width == 0.25
-            and cfg.trainer.max_epochs == 3
-        )
-    else:  # the papers' sizes; the table experiments pick the real dataset
+        assert cfg.width == 0.25 and cfg.trainer.max_epochs == 3
+        assert name != "ablation" or cfg.data.synthetic.num_images == 96
+    else:  # the papers' sizes
         assert cfg.width == 1.0
         assert cfg.data.input_size == (300 if name in ("table2_jacquard", "thresholds") else 224)
-        assert (cfg.data.synthetic is None) == (name != "ablation")
 
 
 @pytest.mark.parametrize(

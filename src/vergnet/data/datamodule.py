@@ -1,25 +1,29 @@
-"""The LightningDataModule: find the files, check them, split them, serve batches.
+"""The LightningDataModule: find the data, check it, split it, serve batches; say what it did.
 
-``format`` picks the reader (``cornell`` or ``jacquard``); with ``synthetic`` set, the embedded
-generator first writes a Cornell- (or Jacquard-) format dataset under ``root`` (cached, keyed by its
-parameters) and the same reader serves it. Every configuration error stops here, before training,
-with a message that names the key.
+Where the data comes from (``sources``): ``format`` picks the reader (``vergnet.data.formats``);
+with ``synthetic`` set, a generator (``synthetic.generator``, default the tabletop one) writes a
+dataset of that format under ``root`` first (cached, keyed by its parameters) and the same reader
+serves it; with ``synthetic: null`` ``root`` is a dataset folder of one's own, which must exist.
+``test_root`` (and ``synthetic.test_images``) give a test set of its own; ``split="all"`` serves
+every image un-augmented. Set-up logs one line that says which source it is, checks every image
+(``checks``), reads the low-light manifest of an offline copy (never darkening one twice by
+mistake), and records it all in ``describe()``, which goes into metrics.json.
+
+Every configuration error stops here, before training, with a message that names the key.
 """
 
 from __future__ import annotations
 
 import logging
-from collections.abc import Callable
-from dataclasses import dataclass, field
-from functools import partial
+import math
 from pathlib import Path
 
 import lightning as L
 from lightning.pytorch.utilities import rank_zero_info
 from torch.utils.data import DataLoader
-from tqdm.auto import tqdm
 
 from vergnet.config import MODALITY_CHANNELS
+from vergnet.data.checks import DatasetSummary, verify_records
 from vergnet.data.dataset import (
     AugmentConfig,
     GraspDataset,
@@ -27,68 +31,57 @@ from vergnet.data.dataset import (
     ViewConfig,
     collate_grasp_batch,
 )
+from vergnet.data.formats import format_names, get_format, reader_for  # noqa: F401 (re-export)
 from vergnet.data.lowlight import LowLightConfig
+from vergnet.data.lowlight_copy import effective_lowlight
 from vergnet.data.preprocess import CROP_MODES
-from vergnet.data.sample import DataError, Sample, SampleRecord
-from vergnet.data.splits import split_records
+from vergnet.data.sample import Sample, SampleRecord
+from vergnet.data.samplers import EvalSampler, TrainSampler
+from vergnet.data.sources import DataSource, resolve_source
+from vergnet.data.splits import check_sides, split_records
 
 log = logging.getLogger(__name__)
 
-FORMATS = ("cornell", "jacquard")
+SPLITS = ("train", "val", "test", "all")
+AUTO_LIMIT = 2000  # verify / cache "auto": full check and in-memory cache up to this many images
+FEW_VAL_IMAGES = 2  # a validation set this small selects checkpoints on noise: warn
 
 
-def reader_for(fmt: str, **options) -> tuple[Callable, Callable[[SampleRecord], Sample]]:
-    """(discover(root) -> records, load(record) -> Sample) for a dataset format."""
-    if fmt == "cornell":
-        from vergnet.data.cornell import discover_cornell, load_cornell
+class RecordLoader:
+    """``load(record)`` by the record's format, with the data config's reader options."""
 
-        return partial(discover_cornell, id_map=options.get("id_map")), load_cornell
-    if fmt == "jacquard":
-        from vergnet.data.jacquard import discover_jacquard, load_jacquard
+    def __init__(self, default_format: str, options: dict):
+        self.default_format = default_format
+        self.options = options
+        self._loads: dict = {}
 
-        return discover_jacquard, partial(
-            load_jacquard, depth=options.get("depth_source", "perfect")
-        )
-    raise ValueError(f"data.format must be one of {FORMATS}, got {fmt!r}")
+    def __call__(self, record: SampleRecord) -> Sample:
+        fmt = record.format or self.default_format
+        if fmt not in self._loads:
+            self._loads[fmt] = get_format(fmt).reader(self.options)[1]
+        return self._loads[fmt](record)
 
 
-@dataclass
-class DatasetSummary:
-    """What set-up found: printed at set-up and logged with the run's hyper-parameters."""
+def _is_int(value) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
 
-    root: str = ""
-    images: int = 0
-    rectangles: int = 0
-    skipped_rectangles: int = 0
-    skipped_images: int = 0
-    problems: list[str] = field(default_factory=list)
-    split: dict[str, int] = field(default_factory=dict)
 
-    def as_dict(self) -> dict:
-        return {
-            "root": self.root,
-            "images": self.images,
-            "rectangles": self.rectangles,
-            "skipped_rectangles": self.skipped_rectangles,
-            "skipped_images": self.skipped_images,
-            "problems": len(self.problems),
-            **{f"split_{k}": v for k, v in self.split.items()},
-        }
+def _check_number(key: str, value, ok: bool, problem: str) -> None:
+    if not ok:
+        raise ValueError(f"{key} must be {problem}, got {value!r}")
 
-    def __str__(self) -> str:
-        lines = [
-            f"dataset {self.root}: {self.images} images, {self.rectangles} positive rectangles, "
-            f"{self.skipped_rectangles} rectangles skipped (NaN), {self.skipped_images} images "
-            f"skipped (bad files); split {self.split}"
-        ]
-        lines += [f"  problem: {p}" for p in self.problems[:20]]
-        if len(self.problems) > 20:
-            lines.append(f"  ... and {len(self.problems) - 20} more")
-        return "\n".join(lines)
+
+def _positive(value) -> bool:
+    return (
+        isinstance(value, (int, float))
+        and not isinstance(value, bool)
+        and math.isfinite(value)
+        and value > 0
+    )
 
 
 class GraspDataModule(L.LightningDataModule):
-    """Cornell / Jacquard / synthetic grasp data for train, val, test and predict.
+    """Cornell / Jacquard / generated grasp data for train, val, test, all and predict.
 
     Args mirror ``conf/data/*.yaml``; see the README's data section for every key.
     """
@@ -116,10 +109,15 @@ class GraspDataModule(L.LightningDataModule):
         id_map: str | None = None,
         depth_source: str = "perfect",
         limit: int | None = None,
+        test_root: str | None = None,
+        test_format: str | None = None,
+        seed: int = 0,
+        darken_dark_copy: bool = False,
     ):
         super().__init__()
-        if format not in FORMATS:
-            raise ValueError(f"data.format must be one of {FORMATS}, got {format!r}")
+        get_format(format)
+        if test_format is not None:
+            get_format(test_format, key="data.test_format")
         if modality not in MODALITY_CHANNELS:
             raise ValueError(
                 f"data.modality must be one of {sorted(MODALITY_CHANNELS)}, got {modality!r}"
@@ -133,23 +131,70 @@ class GraspDataModule(L.LightningDataModule):
             raise ValueError(f"data.cache must be auto, true or false, got {cache!r}")
         if verify not in ("auto", "full", "quick"):
             raise ValueError(f"data.verify must be auto, full or quick, got {verify!r}")
-        if input_size < 16 or input_size % 4:
-            raise ValueError(f"data.input_size must be a multiple of 4 and >= 16, got {input_size}")
         if depth_source not in ("perfect", "stereo"):
             raise ValueError(f"data.depth_source must be perfect or stereo, got {depth_source!r}")
+        _check_number(
+            "data.input_size",
+            input_size,
+            _is_int(input_size) and input_size >= 16 and input_size % 4 == 0,
+            "a multiple of 4 and >= 16",
+        )
+        _check_number(
+            "data.crop_size",
+            crop_size,
+            crop_size is None or _positive(crop_size),
+            "a positive number of frame pixels, or null for the whole shorter side",
+        )
+        _check_number("data.opening_scale", opening_scale, _positive(opening_scale), "> 0 (px)")
+        _check_number(
+            "data.batch_size", batch_size, _is_int(batch_size) and batch_size >= 1, ">= 1"
+        )
+        _check_number(
+            "data.eval_batch_size",
+            eval_batch_size,
+            eval_batch_size is None or (_is_int(eval_batch_size) and eval_batch_size >= 1),
+            ">= 1 or null",
+        )
+        _check_number(
+            "data.num_workers", num_workers, _is_int(num_workers) and num_workers >= 0, ">= 0"
+        )
+        _check_number(
+            "data.limit", limit, limit is None or (_is_int(limit) and limit >= 1), ">= 1 or null"
+        )
+        _check_number("data.seed", seed, _is_int(seed), "an integer")
         self.lowlight = LowLightConfig.from_mapping(lowlight or {"mode": "none"})
         self.split_cfg = dict(split or {})
+        self.augment = self._augment(augment)
+        self.save_hyperparameters(logger=False)
+        self.summary = DatasetSummary()
+        self.source: DataSource | None = None
+        self.effective_lowlight: dict = {}
+        self.splits: dict[str, list[SampleRecord]] = {}
+        self._datasets: dict[str, GraspDataset] = {}
+        self._seen_failures: set[str] = set()
+
+    @staticmethod
+    def _augment(augment: dict | None) -> AugmentConfig:
         aug = dict(augment or {})
+        known = set(AugmentConfig.__dataclass_fields__)
+        for key in aug:
+            if key not in known:
+                raise ValueError(f"data.augment.{key}: unknown key (known: {sorted(known)})")
         if "zoom" in aug:
             aug["zoom"] = tuple(aug["zoom"])
+            if len(aug["zoom"]) != 2 or not all(_positive(z) for z in aug["zoom"]):
+                raise ValueError(f"data.augment.zoom must be [low, high] > 0, got {aug['zoom']}")
             lo, hi = aug["zoom"]
             if not 0 < lo <= hi:
                 raise ValueError(f"data.augment.zoom must be 0 < low <= high, got {aug['zoom']}")
-        self.augment = AugmentConfig(**aug)
-        self.save_hyperparameters(logger=False)
-        self.summary = DatasetSummary()
-        self.splits: dict[str, list[SampleRecord]] = {}
-        self._datasets: dict[str, GraspDataset] = {}
+        jitter = aug.get("center_jitter", 0.0)
+        _check_number(
+            "data.augment.center_jitter",
+            jitter,
+            jitter == 0 or _positive(jitter),
+            ">= 0 (frame px)",
+        )
+        return AugmentConfig(**aug)
 
     # --- where the data is -------------------------------------------------------------------
 
@@ -157,84 +202,134 @@ class GraspDataModule(L.LightningDataModule):
     def in_channels(self) -> int:
         return MODALITY_CHANNELS[self.hparams.modality]
 
+    def resolve_source(self) -> DataSource:
+        """The data source (generated data is made on first use), checked; cached."""
+        if self.source is None:
+            h = self.hparams
+            self.source = resolve_source(h.format, h.root, h.synthetic, h.test_root, h.test_format)
+        return self.source
+
     def dataset_root(self) -> Path:
         """The directory the reader reads; for synthetic data, the generated (cached) copy."""
-        root = Path(self.hparams.root).expanduser()
-        if self.hparams.synthetic is not None:
-            from vergnet.data.synthetic import ensure_synthetic
-
-            params = dict(self.hparams.synthetic)
-            params.setdefault("layout", self.hparams.format)
-            return ensure_synthetic(root, **params)
-        if not root.is_dir():
-            raise ValueError(f"data.root={root} is not a directory (download the dataset there)")
-        return root
+        return self.resolve_source().root
 
     def prepare_data(self) -> None:
         # Generation happens once, on rank 0 (Lightning calls prepare_data there only).
-        self.dataset_root()
+        self.resolve_source()
 
-    # --- set-up: discover, verify, split -----------------------------------------------------
+    # --- set-up: discover, split, verify -------------------------------------------------------
 
-    def _verify(self, records: list[SampleRecord], load, cache: SampleCache | None):
-        """Load every image once (full check) and count rectangles; keep them when caching."""
-        full = (
-            cache is not None
-            or self.hparams.verify == "full"
-            or (self.hparams.verify == "auto" and len(records) <= 2000)
-        )
-        kept = []
-        s = self.summary
-        desc = "loading dataset" if cache is not None else "checking dataset"
-        for record in tqdm(records, desc=desc, disable=not full or len(records) < 50):
-            if not full:
-                kept.append(record)
-                continue
-            try:
-                sample = load(record)
-            except DataError as err:
-                if not self.hparams.skip_bad:
-                    raise DataError(
-                        err.path, f"{err.problem} (set data.skip_bad=true to skip such images)"
-                    ) from err
-                s.skipped_images += 1
-                s.problems.append(str(err))
-                continue
-            s.rectangles += int(sample.grasps.shape[0])
-            s.skipped_rectangles += int(sample.skipped)
-            kept.append(record)
-            if cache is not None:
-                cache.put(record, sample)
-        return kept
+    def _discover(self, root: Path, fmt: str, key: str) -> list[SampleRecord]:
+        """Every image of format ``fmt`` under ``root``; what the reader skipped goes to the
+        summary; files of another format in the same folder are counted and warned about."""
+        h = self.hparams
+        discover, _ = get_format(fmt).reader({"id_map": h.id_map, "depth_source": h.depth_source})
+        records, problems = discover(root)
+        for problem in problems:
+            self.summary.add(problem)
+        others = {
+            name: len(get_format(name).find_rgb(root)) for name in format_names() if name != fmt
+        }
+        others = {name: n for name, n in others.items() if n}
+        if not records:
+            hint = "".join(
+                f"; it holds {n} {name} images: set data.format={name} (data={name})"
+                for name, n in others.items()
+            )
+            raise ValueError(f"{key}={root}: no {fmt} images found{hint}")
+        for name, n in others.items():
+            self.summary.other_formats[name] = self.summary.other_formats.get(name, 0) + n
+            log.warning(
+                f"{key}={root}: {n} {name} images beside the {len(records)} {fmt} images are "
+                f"ignored (data.format={fmt})"
+            )
+        return records[: h.limit] if h.limit else records
 
     def setup(self, stage: str | None = None) -> None:
         if self.splits:
             return
-        root = self.dataset_root()
-        discover, load = reader_for(
-            self.hparams.format, id_map=self.hparams.id_map, depth_source=self.hparams.depth_source
+        h = self.hparams
+        source = self.resolve_source()
+        rank_zero_info(source.line())
+        self.effective_lowlight = self._effective_lowlight(source)
+        self.summary.root = str(source.root)
+        self.summary.test_root = str(source.test_root) if source.test_root else None
+        records = self._discover(source.root, source.format, "data.root")
+        test_records = None
+        if source.test_root is not None:
+            test_records = self._discover(source.test_root, source.test_format, "data.test_root")
+        splits = split_records(records, **self.split_cfg, test_records=test_records)
+
+        total = sum(len(v) for v in splits.values())
+        load = RecordLoader(h.format, {"id_map": h.id_map, "depth_source": h.depth_source})
+        caching = h.cache is True or (h.cache == "auto" and total <= AUTO_LIMIT)
+        cache = SampleCache(load) if caching else None
+        full = caching or h.verify == "full" or (h.verify == "auto" and total <= AUTO_LIMIT)
+        # Scored images are always checked: the denominators of every metric are known up front.
+        names = ("train", "val", "test") if full else ("val", "test")
+        checked = [r for name in names for r in splits[name]]
+        self.summary.verified = "full" if full else "quick (training images at load time)"
+        kept = verify_records(
+            checked,
+            load,
+            self.summary,
+            h.skip_bad,
+            keep=cache.put if cache is not None else None,
+            desc="loading dataset" if cache is not None else "checking dataset",
         )
-        records = discover(root)
-        if isinstance(records, tuple):  # readers may also report problems found while discovering
-            records, problems = records
-            self.summary.problems.extend(problems)
-        if self.hparams.limit:
-            records = records[: self.hparams.limit]
-        self.summary.root = str(root)
-        if not records:
-            raise ValueError(f"data.root={root}: no {self.hparams.format} images found")
-        c = self.hparams.cache
-        cache = SampleCache(load) if c is True or (c == "auto" and len(records) <= 2000) else None
-        records = self._verify(records, load, cache)
-        if cache is not None:
-            load = cache
-        self.summary.images = len(records)
-        if not records:
-            raise ValueError(f"data.root={root}: every image failed to load")
-        self.splits = split_records(records, **self.split_cfg)
-        self.summary.split = {k: len(v) for k, v in self.splits.items()}
+        bad = {id(r) for r in checked} - {id(r) for r in kept}
+        no_val = not splits["val"]  # configured so (val_fraction = 0): not emptied by bad images
+        splits = {name: [r for r in part if id(r) not in bad] for name, part in splits.items()}
+        context = f"{total} images, {self.summary.skipped_images} skipped as bad"
+        check_sides(splits, val_allowed_empty=no_val, context=context)
+        splits["all"] = sorted(
+            (r for name in ("train", "val", "test") for r in splits[name]),
+            key=lambda r: (r.id, str(r.rgb_path)),
+        )
+        self.summary.images = len(splits["all"])
+        self.summary.split = {k: len(v) for k, v in splits.items() if k != "all"}
+        self.splits = splits
+        self._load = cache if cache is not None else load
         rank_zero_info(str(self.summary))
-        self._load = load
+        rank_zero_info(f"lowlight: {self.effective_lowlight['applied']}")
+        self._warn_about_validation()
+
+    def _effective_lowlight(self, source: DataSource) -> dict:
+        h = self.hparams
+        evaluated = source.test_root or source.root
+        condition = effective_lowlight(evaluated, self.lowlight, h.darken_dark_copy)
+        if source.test_root is not None:
+            train = effective_lowlight(source.root, self.lowlight, h.darken_dark_copy)
+            if train["applied"] != condition["applied"]:
+                condition = {**condition, "train_data": train}
+        return condition
+
+    def _warn_about_validation(self) -> None:
+        if self.val_is_test:
+            log.warning(
+                f"no validation split (data.split.val_fraction=0): validating on the test split "
+                f"({len(self.splits['test'])} images), so the checkpoint is selected on test "
+                "(datamodule.val_is_test)"
+            )
+        if self.num_val_images <= FEW_VAL_IMAGES:
+            log.warning(
+                f"validation has only {self.num_val_images} image(s): checkpoint selection on it "
+                "is noise; use more data or a larger data.split.val_fraction"
+            )
+
+    @property
+    def val_is_test(self) -> bool:
+        """True when there is no validation split and validation runs on the test split."""
+        if not self.splits:
+            self.setup()
+        return not self.splits["val"]
+
+    @property
+    def num_val_images(self) -> int:
+        """Images validation runs on (the test split's when ``val_is_test``)."""
+        if not self.splits:
+            self.setup()
+        return len(self.splits["test"] if self.val_is_test else self.splits["val"])
 
     def view(self, train: bool) -> ViewConfig:
         h = self.hparams
@@ -249,27 +344,41 @@ class GraspDataModule(L.LightningDataModule):
         )
 
     def dataset(self, split: str) -> GraspDataset:
-        """The dataset of a split: "train" (augmented), "val" or "test" (never augmented)."""
+        """A split's dataset: "train" (augmented), "val", "test" or "all" (never augmented)."""
+        if split not in SPLITS:
+            raise ValueError(f"split must be one of {SPLITS}, got {split!r}")
         if not self.splits:
             self.setup()
         if split not in self._datasets:
             records = self.splits[split]
             if split == "val" and not records:  # val_fraction = 0: validate on the test split
                 records = self.splits["test"]
+            train = split == "train"
             self._datasets[split] = GraspDataset(
-                records, self._load, self.view(train=split == "train"), train=split == "train"
+                records,
+                self._load,
+                self.view(train=train),
+                train=train,
+                seed=self.hparams.seed,
+                skip_bad=self.hparams.skip_bad,
             )
         return self._datasets[split]
 
     # --- loaders -----------------------------------------------------------------------------
 
-    def _loader(self, split: str, shuffle: bool) -> DataLoader:
+    def _rank(self) -> tuple[int, int]:
+        """(rank, world size) of the attached trainer; (0, 1) without one."""
+        trainer = getattr(self, "trainer", None)
+        if trainer is None:
+            return 0, 1
+        return int(trainer.global_rank), int(trainer.world_size)
+
+    def _loader(self, dataset: GraspDataset, sampler, batch_size: int) -> DataLoader:
         h = self.hparams
-        bs = h.batch_size if split == "train" else (h.eval_batch_size or h.batch_size)
         return DataLoader(
-            self.dataset(split),
-            batch_size=bs,
-            shuffle=shuffle,
+            dataset,
+            batch_size=batch_size,
+            sampler=sampler,
             num_workers=h.num_workers,
             collate_fn=collate_grasp_batch,
             persistent_workers=h.num_workers > 0,
@@ -277,29 +386,90 @@ class GraspDataModule(L.LightningDataModule):
         )
 
     def train_dataloader(self) -> DataLoader:
-        return self._loader("train", shuffle=True)
+        """Shuffled per epoch by (seed, epoch), this rank's equal-length shard."""
+        dataset = self.dataset("train")
+        rank, world = self._rank()
+        sampler = TrainSampler(len(dataset), self.hparams.seed, num_replicas=world, rank=rank)
+        return self._loader(dataset, sampler, self.hparams.batch_size)
+
+    def eval_dataloader(self, split: str) -> DataLoader:
+        """A fixed split in order, this rank's unpadded shard (every image once over all ranks)."""
+        dataset = self.dataset(split)
+        rank, world = self._rank()
+        h = self.hparams
+        sampler = EvalSampler(len(dataset), num_replicas=world, rank=rank)
+        return self._loader(dataset, sampler, h.eval_batch_size or h.batch_size)
 
     def val_dataloader(self) -> DataLoader:
-        return self._loader("val", shuffle=False)
+        return self.eval_dataloader("val")
 
     def test_dataloader(self) -> DataLoader:
-        return self._loader("test", shuffle=False)
+        return self.eval_dataloader("test")
 
     def predict_dataloader(self) -> DataLoader:
-        return self._loader("test", shuffle=False)
+        return self.eval_dataloader("test")
+
+    def on_before_batch_transfer(self, batch, dataloader_idx: int):
+        """Record training images that failed to load (and were replaced) in the summary."""
+        failures = batch.pop("load_failures", None) if isinstance(batch, dict) else None
+        for failure in failures or ():
+            image = failure.split(": ", 1)[0]
+            if image not in self._seen_failures:
+                self._seen_failures.add(image)
+                self.summary.load_failures.append(failure)
+                log.warning(
+                    f"training image failed to load and was replaced by the next one "
+                    f"({len(self._seen_failures)} so far, see describe()['summary']): {failure}"
+                )
+        return batch
+
+    # --- what the data is ----------------------------------------------------------------------
+
+    def crop_rule(self) -> dict:
+        """The crop and resize: crop window, network input, resize factor, crop modes."""
+        h = self.hparams
+        sizes = self.summary.frame_sizes
+        if h.crop_size:
+            window, factor = f"{h.crop_size} frame px", h.input_size / h.crop_size
+        else:
+            window = "whole shorter side"
+            shorter = {min(int(v) for v in s.split("x")) for s in sizes}
+            factor = h.input_size / shorter.pop() if len(shorter) == 1 else None
+        return {
+            "crop_size": h.crop_size,
+            "crop_window": window,
+            "input_size": h.input_size,
+            "resize_factor": factor,
+            "train_crop": h.train_crop,
+            "eval_crop": h.eval_crop,
+            "frame_sizes": dict(sizes),
+        }
 
     def describe(self) -> dict:
         """Everything that defines the data, for metrics.json and the loggers."""
         h = self.hparams
+        if self.source is not None:
+            source = self.source.as_dict()
+        else:
+            kind = "synthetic" if h.synthetic is not None else "folder"
+            source = {"source": kind, "root": h.root, "test_root": h.test_root}
+        if self.source is not None and self.source.generator:
+            source["generator"] = self.source.generator
         return {
             "format": h.format,
+            **source,
             "synthetic": dict(h.synthetic) if h.synthetic is not None else None,
             "modality": h.modality,
             "input_size": h.input_size,
             "crop_size": h.crop_size,
             "train_crop": h.train_crop,
             "eval_crop": h.eval_crop,
-            "lowlight": self.lowlight.to_dict(),
+            "crop": self.crop_rule(),
+            "lowlight": self.effective_lowlight or {**self.lowlight.to_dict(), "applied": "?"},
+            "lowlight_online": self.lowlight.to_dict(),
             "split": self.split_cfg,
+            "val_is_test": self.val_is_test if self.splits else None,
+            "num_val_images": self.num_val_images if self.splits else None,
+            "seed": h.seed,
             "summary": self.summary.as_dict(),
         }

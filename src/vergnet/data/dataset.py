@@ -3,12 +3,26 @@
 The data flow goes one way (GUIDE §6): files -> reader -> ``Sample`` (rgb, depth, grasps) -> crop /
 rotate / zoom (the grasps follow the image through one affine matrix) -> darken (RGB only) ->
 network input + encoded maps. Darkening acts on frame pixels, before the resize, as it does for the
-paper's offline low-light datasets (sensor noise lives at the camera's resolution); only the window
-of the frame that the crop reads is darkened.
+paper's offline low-light datasets (sensor noise lives at the camera's resolution), and the result
+is rounded to the image file's bit depth, as an offline copy stores it:
 
-Training samples are augmented (random 90° turns, zoom, optional arbitrary rotation) and their noise
-is drawn afresh each time; validation and test samples are never augmented and are darkened with a
-per-image seed, so the test set is identical across runs, processes and models.
+- fixed views (validation, test, ``all``): the whole frame is darkened with the image's own seed
+  (``lowlight.seed_for(image id)``) and rounded (``lowlight.darken_to_levels``, the function that
+  writes ``make_lowlight_copy``'s images), then cropped. The network input is therefore
+  bit-identical to reading the offline copy with ``lowlight=none``, for any crop mode or size,
+  and identical across runs, processes and models.
+- training: only the window of the frame that the crop reads is darkened (a sixth of a Cornell
+  frame for a 224 px crop), with noise from the item's own seed, and rounded the same way, so
+  training sees the same kind of images as testing.
+
+Training items are augmented (random 90° turns, zoom, optional arbitrary rotation). All their
+randomness comes from one item seed: the ``TrainSampler`` passes ``(index, seed)`` pairs, a pure
+function of (data seed, epoch, index); a bare index means epoch 0. Nothing depends on torch's
+global RNG or on the number of DataLoader workers.
+
+A training image that fails to load (possible with ``verify=quick``; with ``skip_bad`` only) is
+replaced by the next one that loads, deterministically; the item carries ``load_failures`` so the
+DataModule (main process) can count and log it.
 """
 
 from __future__ import annotations
@@ -22,15 +36,11 @@ import torch
 from torch import Tensor
 from torch.utils.data import Dataset
 
-from vergnet.data.lowlight import LowLightConfig
-from vergnet.data.preprocess import (
-    choose_center,
-    crop_matrix,
-    prepare_frame,
-    source_window,
-    warp,
-)
-from vergnet.data.sample import Sample, SampleRecord
+from vergnet.data.checks import load_checked
+from vergnet.data.lowlight import LowLightConfig, darken_to_levels, from_levels
+from vergnet.data.preprocess import choose_center, crop_matrix, prepare_frame, source_window, warp
+from vergnet.data.sample import DataError, Sample, SampleRecord
+from vergnet.data.samplers import item_seed
 from vergnet.grasp import compose, transform_grasps, translation_matrix
 from vergnet.grasp_maps import encode_grasp_maps
 
@@ -58,10 +68,16 @@ class ViewConfig:
     lowlight: LowLightConfig = field(default_factory=LowLightConfig)  # its seed: per-image seeds
 
 
+def _unit(rgb: np.ndarray) -> np.ndarray:
+    """RGB as float32 in [0, 1] (the cache keeps 8-bit sources as uint8), like ``read_rgb``."""
+    return rgb.astype(np.float32) / 255.0 if rgb.dtype == np.uint8 else rgb
+
+
 class GraspDataset(Dataset):
     """Samples of one split, with one view (train: augmented; val/test: fixed).
 
-    ``load`` reads a record into a ``Sample``. Items are dicts, see ``collate_grasp_batch``.
+    ``load`` reads a record into a ``Sample``; ``seed`` is the data seed of training items that
+    come as a bare index. Items are dicts, see ``collate_grasp_batch``.
     """
 
     def __init__(
@@ -70,17 +86,32 @@ class GraspDataset(Dataset):
         load: Callable[[SampleRecord], Sample],
         view: ViewConfig,
         train: bool = False,
+        seed: int = 0,
+        skip_bad: bool = False,
     ):
         self.records = records
         self.load = load
         self.view = view
         self.train = train
+        self.seed = seed
+        self.skip_bad = skip_bad
         # Un-augmented views have one fixed crop per image: find it once (mask_center fits a
         # table plane to the whole frame, which is not worth redoing every epoch).
         self._fixed: dict[int, Tensor] = {}
 
     def __len__(self) -> int:
         return len(self.records)
+
+    def __getitem__(self, item: int | tuple[int, int]) -> dict:
+        if isinstance(item, tuple):
+            index, seed = (int(v) for v in item)
+        else:
+            index, seed = int(item), item_seed(self.seed, 0, int(item))
+        if not 0 <= index < len(self.records):
+            raise IndexError(f"index {index} out of range for {len(self.records)} images")
+        return self._train_item(index, seed) if self.train else self._fixed_item(index)
+
+    # --- geometry ------------------------------------------------------------------------------
 
     def _geometry(self, sample: Sample, rng: np.random.Generator | None):
         v = self.view
@@ -102,33 +133,68 @@ class GraspDataset(Dataset):
                 )
         return crop_matrix(center, crop, v.input_size, rotation, zoom)
 
-    def __getitem__(self, index: int) -> dict:
+    # --- darkening -----------------------------------------------------------------------------
+
+    def _darken(self, rgb: np.ndarray, seed: int, levels: int) -> np.ndarray:
+        """Darken float RGB with ``seed`` and round it to the file's ``levels`` (see module doc)."""
+        cfg = self.view.lowlight
+        if cfg.mode == "none":
+            return rgb
+        if levels < 2:  # a float image file: nothing to round to
+            return cfg.apply(rgb, seed=seed)
+        return from_levels(darken_to_levels(rgb, cfg, seed, levels), levels)
+
+    # --- items ---------------------------------------------------------------------------------
+
+    def _fixed_item(self, index: int) -> dict:
         record = self.records[index]
         sample = self.load(record)
-        v = self.view
-        if self.train:
-            rng = np.random.default_rng(torch.randint(0, 2**62, ()).item())
-            light_seed = int(rng.integers(0, 2**62))
+        matrix = self._fixed.get(index)
+        if matrix is None:
+            matrix = self._fixed[index] = self._geometry(sample, None)
+        window = source_window(matrix, self.view.input_size, sample.depth.shape)
+        x0, y0, x1, y1 = window
+        full = _unit(sample.rgb)
+        dark = self._darken(full, self.view.lowlight.seed_for(record.id), sample.rgb_levels)
+        return self._finish(record, sample, matrix, window, full[y0:y1, x0:x1], dark[y0:y1, x0:x1])
+
+    def _train_item(self, index: int, seed: int) -> dict:
+        failures: list[str] = []
+        for attempt in range(len(self.records)):
+            record = self.records[(index + attempt) % len(self.records)]
+            try:
+                sample = load_checked(self.load, record)
+                break
+            except DataError as error:
+                if not self.skip_bad:
+                    raise DataError(
+                        error.path, f"{error.problem} (set data.skip_bad=true to skip such images)"
+                    ) from error
+                failures.append(f"{record.id}: {error}")
         else:
-            rng = None
-            light_seed = v.lowlight.seed_for(record.id)
-        if rng is None:
-            matrix = self._fixed.get(index)
-            if matrix is None:
-                matrix = self._fixed[index] = self._geometry(sample, None)
-        else:
-            matrix = self._geometry(sample, rng)
-        size = v.input_size
+            raise DataError(self.records[index].rgb_path, "every training image failed to load")
+        rng = np.random.default_rng(seed)
+        light_seed = int(rng.integers(0, 2**62))
+        matrix = self._geometry(sample, rng)
         # Darken only the frame pixels the crop reads (per-pixel noise at the camera's resolution,
         # as in an offline low-light copy, at a fraction of the cost).
-        x0, y0, x1, y1 = source_window(matrix, size, sample.depth.shape)
-        window = compose(translation_matrix(x0, y0), matrix)  # window px -> input px
-        rgb, depth = sample.rgb[y0:y1, x0:x1], sample.depth[y0:y1, x0:x1]
-        if rgb.dtype == np.uint8:  # compact in-memory cache (SampleCache)
-            rgb = rgb.astype(np.float32) / 255.0
-        rgb_dark = v.lowlight.apply(rgb, seed=light_seed)
-        frame = prepare_frame(rgb_dark, depth, window, size, v.modality)
-        clean = np.clip(warp(rgb, window, size), 0.0, 1.0).transpose(2, 0, 1)  # pictures only
+        window = source_window(matrix, self.view.input_size, sample.depth.shape)
+        x0, y0, x1, y1 = window
+        rgb = _unit(sample.rgb[y0:y1, x0:x1])
+        dark = self._darken(rgb, light_seed, sample.rgb_levels)
+        item = self._finish(record, sample, matrix, window, rgb, dark)
+        if failures:
+            item["load_failures"] = failures
+        return item
+
+    def _finish(self, record, sample, matrix, window, rgb, dark) -> dict:
+        """The network input, pictures and targets from the (clean, darkened) frame window."""
+        v = self.view
+        size = v.input_size
+        x0, y0, x1, y1 = window
+        to_input = compose(translation_matrix(x0, y0), matrix)  # window px -> input px
+        frame = prepare_frame(dark, sample.depth[y0:y1, x0:x1], to_input, size, v.modality)
+        clean = np.clip(warp(rgb, to_input, size), 0.0, 1.0).transpose(2, 0, 1)  # pictures only
         grasps = transform_grasps(sample.grasps, matrix)
         inside = (grasps[:, 0] >= 0) & (grasps[:, 0] <= size - 1)
         inside &= (grasps[:, 1] >= 0) & (grasps[:, 1] <= size - 1)
@@ -150,6 +216,7 @@ class SampleCache:
 
     Filled in the main process (e.g. by the set-up check that loads every image anyway) before
     DataLoader workers fork, so they share it copy-on-write. Records not in it load from disk.
+    Keyed by the RGB file's path: two folders may hold images of the same id.
     """
 
     def __init__(self, load: Callable[[SampleRecord], Sample]):
@@ -160,10 +227,10 @@ class SampleCache:
         rgb8 = np.round(sample.rgb * 255.0).astype(np.uint8)
         if np.abs(rgb8.astype(np.float32) / 255.0 - sample.rgb).max() < 1e-6:
             sample = replace(sample, rgb=rgb8)
-        self.store[record.id] = sample
+        self.store[str(record.rgb_path)] = sample
 
     def __call__(self, record: SampleRecord) -> Sample:
-        hit = self.store.get(record.id)
+        hit = self.store.get(str(record.rgb_path))
         return hit if hit is not None else self.load(record)
 
 
@@ -174,7 +241,9 @@ def collate_grasp_batch(items: list[dict]) -> dict:
     (darkened and clean RGB in [0, 1], for the enhancement losses and pictures), "maps" (dict of
     Tensor[B, 1, S, S] targets: quality, cos, sin, opening), "grasps" (list of Tensor[M_i, 5]
     ground truth in input pixels), "id" (list of sample ids) and "matrix" Tensor[B, 2, 3] (frame ->
-    input pixels, to map predictions back to the original image).
+    input pixels, to map predictions back to the original image). Only when a training image
+    failed to load (and was replaced): "load_failures" (list of "id: problem"), which
+    ``GraspDataModule.on_before_batch_transfer`` removes and records.
     """
     batch: dict = {
         key: torch.stack([it[key] for it in items]) for key in ("x", "rgb_dark", "rgb", "matrix")
@@ -182,4 +251,7 @@ def collate_grasp_batch(items: list[dict]) -> dict:
     batch["maps"] = {k: torch.stack([it["maps"][k] for it in items]) for k in items[0]["maps"]}
     batch["grasps"] = [it["grasps"] for it in items]
     batch["id"] = [it["id"] for it in items]
+    failures = [f for it in items for f in it.get("load_failures", ())]
+    if failures:
+        batch["load_failures"] = failures
     return batch

@@ -188,3 +188,49 @@ def make_lowlight_copy(
     if aside is not None:
         shutil.rmtree(aside, ignore_errors=True)
     return manifest
+
+
+# -----------------------------------------------------------------------------
+# The condition a dataset is really in
+
+
+def _short(cfg: dict) -> str:
+    if cfg.get("mode") == "gamma":
+        return f"gamma {cfg['gamma']}, noise_std {cfg['noise_std']}"
+    if cfg.get("mode") == "physical":
+        return f"physical, light_level {cfg['light_level']}"
+    return "none"
+
+
+def effective_lowlight(root: Path, online: LowLightConfig, darken_dark_copy: bool) -> dict:
+    """The low-light condition of the images read from ``root`` once ``online`` is applied.
+
+    A dict with the ``LowLightConfig`` keys of the condition and ``applied``: "none", "online",
+    "offline copy <root>" (a ``make_lowlight_copy`` folder read as it is) or "offline copy <root>
+    + online" (darkened twice, only with ``darken_dark_copy``; ``stages`` lists both, and for two
+    gamma stages ``gamma`` is their product, the curve's exponent). Raises ``ValueError`` naming
+    the manifest when a darkening config meets an already dark copy without ``darken_dark_copy``.
+    """
+    manifest = read_copy_manifest(root)
+    if manifest is None:
+        return {**online.to_dict(), "applied": "none" if online.mode == "none" else "online"}
+    offline = LowLightConfig.from_mapping(manifest["lowlight"]).to_dict()
+    copy = {"copy_of": manifest.get("source_root"), "manifest": str(root / MANIFEST_NAME)}
+    if online.mode == "none":
+        return {**offline, "applied": f"offline copy {root}", **copy}
+    if not darken_dark_copy:
+        raise ValueError(
+            f"{root / MANIFEST_NAME}: data.root is already a low-light copy ({_short(offline)}) "
+            f"and the lowlight config would darken it again ({_short(online.to_dict())}): pass "
+            "lowlight=none to use the copy as it is, or data.darken_dark_copy=true to darken it "
+            "twice on purpose"
+        )
+    stacked = {
+        "applied": f"offline copy {root} + online",
+        "mode": offline["mode"] if offline["mode"] == online.mode else "mixed",
+        "stages": [offline, online.to_dict()],
+        **copy,
+    }
+    if offline["mode"] == online.mode == "gamma":
+        stacked["gamma"] = offline["gamma"] * online.gamma
+    return stacked

@@ -14,7 +14,9 @@ Crop centres (GUIDE §4):
   robot. Falls back to the image centre when nothing stands out (e.g. a paper-thin object).
 
 Normalisation (as GR-ConvNet): depth in metres minus its mean, clipped to [-1, 1]; RGB in [0, 1]
-minus its mean. Channel order: depth first, then R, G, B.
+minus its mean (over all three channels). Channel order: depth first, then R, G, B; modality
+``rgd`` (Redmon & Angelova's AlexNet input, depth in place of blue) is R, G, depth, each normalised
+exactly as in the ``rgb`` and ``depth`` modalities.
 """
 
 from __future__ import annotations
@@ -154,14 +156,24 @@ def normalize_rgb(rgb: np.ndarray) -> np.ndarray:
 
 
 def network_input(rgb: np.ndarray, depth: np.ndarray, modality: str) -> Tensor:
-    """Stack normalised channels for ``modality``: depth (1), rgb (3) or rgbd (4) -> Tensor[C, H, W]."""
+    """Stack normalised channels for ``modality`` -> Tensor[C, H, W].
+
+    depth (1): depth; rgb (3): R, G, B; rgbd (4): depth, R, G, B; rgd (3): R, G, depth (the blue
+    channel replaced by depth, as Redmon & Angelova). R, G, B are ``normalize_rgb`` of the whole
+    image (the same values in every modality), depth is ``normalize_depth``.
+    """
     channels = in_channels(modality)  # validates the name
-    parts = []
-    if modality in ("depth", "rgbd"):
-        parts.append(normalize_depth(depth)[None])
-    if modality in ("rgb", "rgbd"):
-        parts.append(normalize_rgb(rgb))
-    x = torch.from_numpy(np.concatenate(parts, axis=0))
+    if modality == "depth":
+        parts = [normalize_depth(depth)[None]]
+    elif modality == "rgb":
+        parts = [normalize_rgb(rgb)]
+    elif modality == "rgbd":
+        parts = [normalize_depth(depth)[None], normalize_rgb(rgb)]
+    elif modality == "rgd":
+        parts = [normalize_rgb(rgb)[:2], normalize_depth(depth)[None]]
+    else:
+        raise ValueError(f"data.modality {modality!r} has no channel layout in network_input")
+    x = torch.from_numpy(np.ascontiguousarray(np.concatenate(parts, axis=0)))
     assert x.shape[0] == channels
     return x
 
