@@ -259,6 +259,10 @@ class GraspDataModule(L.LightningDataModule):
         if source.test_root is not None:
             test_records = self._discover(source.test_root, source.test_format, "data.test_root")
         splits = split_records(records, **self.split_cfg, test_records=test_records)
+        used = {id(r) for part in splits.values() for r in part}
+        for record in records:
+            if id(record) not in used:  # lists mode: an image in no list
+                self.summary.notes.setdefault("in no split list, not used", []).append(record.id)
 
         total = sum(len(v) for v in splits.values())
         load = RecordLoader(h.format, {"id_map": h.id_map, "depth_source": h.depth_source})
@@ -361,6 +365,7 @@ class GraspDataModule(L.LightningDataModule):
                 train=train,
                 seed=self.hparams.seed,
                 skip_bad=self.hparams.skip_bad,
+                keep_darkened=isinstance(self._load, SampleCache),
             )
         return self._datasets[split]
 

@@ -68,6 +68,10 @@ class ViewConfig:
     lowlight: LowLightConfig = field(default_factory=LowLightConfig)  # its seed: per-image seeds
 
 
+def _from_codes(codes: np.ndarray, levels: int) -> np.ndarray:
+    return codes if codes.dtype.kind == "f" else from_levels(codes, levels)
+
+
 def _unit(rgb: np.ndarray) -> np.ndarray:
     """RGB as float32 in [0, 1] (the cache keeps 8-bit sources as uint8), like ``read_rgb``."""
     return rgb.astype(np.float32) / 255.0 if rgb.dtype == np.uint8 else rgb
@@ -77,7 +81,9 @@ class GraspDataset(Dataset):
     """Samples of one split, with one view (train: augmented; val/test: fixed).
 
     ``load`` reads a record into a ``Sample``; ``seed`` is the data seed of training items that
-    come as a bare index. Items are dicts, see ``collate_grasp_batch``.
+    come as a bare index; ``skip_bad`` replaces training images that fail to load;
+    ``keep_darkened`` keeps fixed views' darkened windows in memory. Items are dicts, see
+    ``collate_grasp_batch``.
     """
 
     def __init__(
@@ -88,6 +94,7 @@ class GraspDataset(Dataset):
         train: bool = False,
         seed: int = 0,
         skip_bad: bool = False,
+        keep_darkened: bool = False,
     ):
         self.records = records
         self.load = load
@@ -96,8 +103,12 @@ class GraspDataset(Dataset):
         self.seed = seed
         self.skip_bad = skip_bad
         # Un-augmented views have one fixed crop per image: find it once (mask_center fits a
-        # table plane to the whole frame, which is not worth redoing every epoch).
+        # table plane to the whole frame, which is not worth redoing every epoch), and, with
+        # ``keep_darkened`` (when the images are cached in memory anyway), keep its darkened
+        # window: whole-frame noise costs ~10 ms per Cornell frame, the window a sixth of its size.
         self._fixed: dict[int, Tensor] = {}
+        self._dark: dict[int, np.ndarray] = {}
+        self.keep_darkened = keep_darkened
 
     def __len__(self) -> int:
         return len(self.records)
@@ -135,14 +146,19 @@ class GraspDataset(Dataset):
 
     # --- darkening -----------------------------------------------------------------------------
 
-    def _darken(self, rgb: np.ndarray, seed: int, levels: int) -> np.ndarray:
-        """Darken float RGB with ``seed`` and round it to the file's ``levels`` (see module doc)."""
+    def _darken_codes(self, rgb: np.ndarray, seed: int, levels: int) -> np.ndarray:
+        """Darken float RGB with ``seed``, rounded to the file's ``levels``: integer codes (float
+        for a float image file, which has nothing to round to). See the module docstring."""
         cfg = self.view.lowlight
-        if cfg.mode == "none":
-            return rgb
-        if levels < 2:  # a float image file: nothing to round to
+        if levels < 2:
             return cfg.apply(rgb, seed=seed)
-        return from_levels(darken_to_levels(rgb, cfg, seed, levels), levels)
+        return darken_to_levels(rgb, cfg, seed, levels)
+
+    def _darken(self, rgb: np.ndarray, seed: int, levels: int) -> np.ndarray:
+        """Darkened float RGB in [0, 1] (``rgb`` itself for lowlight mode "none")."""
+        if self.view.lowlight.mode == "none":
+            return rgb
+        return _from_codes(self._darken_codes(rgb, seed, levels), levels)
 
     # --- items ---------------------------------------------------------------------------------
 
@@ -154,9 +170,19 @@ class GraspDataset(Dataset):
             matrix = self._fixed[index] = self._geometry(sample, None)
         window = source_window(matrix, self.view.input_size, sample.depth.shape)
         x0, y0, x1, y1 = window
-        full = _unit(sample.rgb)
-        dark = self._darken(full, self.view.lowlight.seed_for(record.id), sample.rgb_levels)
-        return self._finish(record, sample, matrix, window, full[y0:y1, x0:x1], dark[y0:y1, x0:x1])
+        rgb = _unit(sample.rgb[y0:y1, x0:x1])
+        if self.view.lowlight.mode == "none":
+            dark = rgb
+        else:
+            codes = self._dark.get(index)
+            if codes is None:
+                seed = self.view.lowlight.seed_for(record.id)
+                codes = self._darken_codes(_unit(sample.rgb), seed, sample.rgb_levels)
+                codes = np.ascontiguousarray(codes[y0:y1, x0:x1])
+                if self.keep_darkened:
+                    self._dark[index] = codes
+            dark = _from_codes(codes, sample.rgb_levels)
+        return self._finish(record, sample, matrix, window, rgb, dark)
 
     def _train_item(self, index: int, seed: int) -> dict:
         failures: list[str] = []

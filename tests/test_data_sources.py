@@ -1,0 +1,206 @@
+"""Where the data comes from: real command lines compose to the reader they name, never to generated
+data; generated data never lands in a dataset folder; the source is recorded; generators plug in."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hydra.utils import instantiate
+
+from conftest import compose_config
+from vergnet.data import sources
+from vergnet.data.datamodule import GraspDataModule
+from vergnet.data.jacquard import write_jacquard_sample
+from vergnet.data.synthetic import MANIFEST, generate_synthetic
+
+SPLIT = ["data.split.mode=image", "data.split.train_fraction=0.75", "data.split.val_fraction=0.25"]
+SMALL = ["data.input_size=64", "data.crop_size=100", *SPLIT]
+
+
+@pytest.fixture(scope="module")
+def cornell_folder(tmp_path_factory) -> Path:
+    """A real-looking Cornell folder (01/pcdXXXX..., object_ids.csv; no generator manifest)."""
+    out = tmp_path_factory.mktemp("user") / "cornell"
+    generate_synthetic(out, num_images=8, image_size=(120, 160), progress=False, workers=1)
+    (out / MANIFEST).unlink()
+    return out
+
+
+@pytest.fixture(scope="module")
+def jacquard_folder(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("user") / "jacquard"
+    generate_synthetic(
+        out, num_images=8, layout="jacquard", image_size=(128, 128), progress=False, workers=1
+    )
+    (out / MANIFEST).unlink()
+    return out
+
+
+def snapshot(folder: Path) -> dict[str, tuple[int, int]]:
+    return {
+        str(p.relative_to(folder)): (p.stat().st_size, p.stat().st_mtime_ns)
+        for p in sorted(folder.rglob("*"))
+    }
+
+
+def compose(tmp_path: Path, *overrides: str):
+    return compose_config("train", list(overrides), tmp_path, tmp_path / "data_dir")
+
+
+@pytest.mark.parametrize("scale", [None, "cpu", "smoke", "full"])
+def test_real_folder_is_read_as_it_is_at_every_scale(cornell_folder, tmp_path, scale, caplog):
+    before = snapshot(cornell_folder)
+    overrides = ["data=cornell", f"data.root={cornell_folder}", *SMALL]
+    cfg = compose(tmp_path, *overrides, *([f"scale={scale}"] if scale else []))
+    assert cfg.data.synthetic is None and cfg.data.format == "cornell"
+    dm = instantiate(cfg.data, _convert_="all")
+    with caplog.at_level(logging.INFO):
+        dm.setup()
+    assert dm.source.kind == "folder" and dm.dataset_root() == cornell_folder
+    described = dm.describe()
+    assert described["source"] == "folder" and described["root"] == str(cornell_folder)
+    assert described["generator"] is None and described["synthetic"] is None
+    assert dm.summary.images == 8
+    assert f"data: folder {cornell_folder} (cornell format)" in caplog.text
+    assert snapshot(cornell_folder) == before  # nothing generated, nothing touched
+    assert not (tmp_path / "data_dir").exists()
+
+
+def test_real_jacquard_folder_uses_the_jacquard_reader(jacquard_folder, tmp_path):
+    cfg = compose(tmp_path, "data=jacquard", f"data.root={jacquard_folder}", "scale=cpu", *SPLIT)
+    dm = instantiate(cfg.data, _convert_="all")
+    dm.setup()
+    assert {r.format for r in dm.splits["all"]} == {"jacquard"} and dm.summary.images == 8
+    assert dm.describe()["crop"]["crop_window"] == "whole shorter side"
+    assert dm.describe()["crop"]["resize_factor"] == pytest.approx(112 / 128)
+
+
+def test_missing_root_is_an_error_not_a_generation_target(tmp_path):
+    missing = tmp_path / "nowhere"
+    cfg = compose(tmp_path, "data=cornell", f"data.root={missing}", "scale=cpu")
+    with pytest.raises(ValueError, match=r"data\.root=.*nowhere is not a directory"):
+        instantiate(cfg.data, _convert_="all").setup()
+    assert not missing.exists()
+
+
+def test_synthetic_config_refuses_a_dataset_folder(cornell_folder, tmp_path):
+    before = snapshot(cornell_folder)
+    cfg = compose(tmp_path, "data=synthetic", f"data.root={cornell_folder}")
+    with pytest.raises(ValueError, match="never written into a dataset folder") as error:
+        instantiate(cfg.data, _convert_="all").setup()
+    assert str(cornell_folder) in str(error.value) and "data=cornell" in str(error.value)
+    assert snapshot(cornell_folder) == before
+
+
+def test_default_job_generates_into_its_own_cache(tmp_path, caplog):
+    cfg = compose(tmp_path, "data.synthetic.num_images=12", "++data.synthetic.image_size=[120,160]")
+    assert cfg.data.synthetic.num_images == 12 and cfg.data.synthetic.generator == "tabletop"
+    dm = instantiate(cfg.data, _convert_="all")
+    with caplog.at_level(logging.INFO):
+        dm.setup()
+    root = tmp_path / "data_dir" / "synthetic"
+    assert dm.dataset_root().parent == root and dm.dataset_root().name.startswith("cornell-")
+    described = dm.describe()
+    assert described["source"] == "synthetic" and described["generator"] == "tabletop"
+    assert described["synthetic"]["num_images"] == 12
+    assert (
+        "data: SYNTHETIC (generated by tabletop, cornell layout, 12 images, seed 0)" in caplog.text
+    )
+    # A cache folder (and scratch folders of the generator) are all the root may hold.
+    (root / ".cornell-0123456789.tmp-1@host.abcdefgh").mkdir()
+    instantiate(cfg.data, _convert_="all").setup()
+    (root / "notes.txt").write_text("mine")
+    with pytest.raises(ValueError, match="notes.txt"):
+        instantiate(cfg.data, _convert_="all").setup()
+
+
+def test_scale_presets_set_the_synthetic_size(tmp_path):
+    assert compose(tmp_path).data.synthetic.num_images == 300
+    assert compose(tmp_path, "scale=smoke").data.synthetic.num_images == 96
+    assert compose(tmp_path, "scale=full").data.synthetic.num_images == 300
+    cfg = compose(tmp_path, "data=synthetic_jacquard", "synthetic_test_images=50")
+    assert cfg.data.format == "jacquard" and cfg.data.input_size == 112  # scale=cpu's
+    assert cfg.data.synthetic.num_images == 300 and cfg.data.synthetic.test_images == 50
+    full = compose(tmp_path, "data=synthetic_jacquard", "scale=full")
+    assert full.data.input_size == 300 and full.data.crop_size is None
+
+
+# --------------------------------------------------------------------------------------------
+# Pluggable generators
+# --------------------------------------------------------------------------------------------
+
+CALLS: list[dict] = []
+
+
+def fake_generator(root: Path, progress: bool = True, **params) -> Path:
+    """ensure_synthetic's contract: a complete cached Jacquard-layout folder with a manifest."""
+    CALLS.append(params)
+    key = hashlib.sha1(json.dumps(params, sort_keys=True).encode()).hexdigest()[:10]
+    final = Path(root) / f"fake-{key}"
+    if (final / "manifest.json").is_file():
+        return final
+    final.mkdir(parents=True)
+    rng = np.random.default_rng(params["seed"])
+    for i in range(params["num_images"]):
+        depth = np.full((64, 64), 1.4, np.float32)
+        mask = np.zeros((64, 64), bool)
+        mask[24:40, 20:44] = True
+        depth[mask] -= 0.03
+        rgb = rng.integers(0, 256, (64, 64, 3), dtype=np.uint8)
+        grasps = np.array([[32.0, 32.0, 0.3, 30.0, 8.0]])
+        write_jacquard_sample(final, i % 2, f"obj{i // 2}", rgb, depth, depth, mask, grasps)
+    (final / "manifest.json").write_text(json.dumps({"params": params}))
+    return final
+
+
+def test_generators_plug_in_by_name(tmp_path, monkeypatch):
+    monkeypatch.setitem(sources.GENERATORS, "fake", "test_data_sources:fake_generator")
+    CALLS.clear()
+    dm = GraspDataModule(
+        format="jacquard",
+        root=str(tmp_path / "generated"),
+        synthetic={"generator": "fake", "num_images": 6, "seed": 4, "test_images": 2},
+        input_size=32,
+        crop_size=None,
+        split={"mode": "object", "val_fraction": 0.0},
+    )
+    dm.setup()
+    assert CALLS[0] == {"num_images": 6, "seed": 4}  # no generator / test keys passed on
+    assert CALLS[1] == {"num_images": 2, "seed": 4 + sources.TEST_SEED_OFFSET}
+    described = dm.describe()
+    assert described["generator"] == "fake" and described["source"] == "synthetic"
+    assert described["test_source"] == "synthetic" and described["test_root"].endswith(
+        Path(described["test_root"]).name
+    )
+    assert len(dm.splits["test"]) == 2 and len(dm.splits["train"]) == 6
+    assert dm.val_is_test
+    with pytest.raises(ValueError, match=r"generator must be one of \['fake', 'sim', 'tabletop'\]"):
+        GraspDataModule(root=str(tmp_path), synthetic={"generator": "nope"}).setup()
+
+
+def test_sim_generator_is_registered_lazily():
+    assert sources.GENERATORS["sim"] == "vergnet.sim.dataset:ensure_sim_dataset"
+    try:
+        import vergnet.sim.dataset  # noqa: F401
+    except ImportError:
+        with pytest.raises(ValueError, match="cannot import vergnet.sim.dataset"):
+            sources.generator_for("sim")
+
+
+def test_layout_must_match_the_reader(tmp_path):
+    with pytest.raises(ValueError, match="data.synthetic.layout=jacquard but data.format=cornell"):
+        GraspDataModule(root=str(tmp_path), synthetic={"layout": "jacquard"}).setup()
+
+
+def test_copying_a_generated_folder_makes_it_a_folder_of_ones_own(cornell_folder, tmp_path):
+    mine = tmp_path / "mine"
+    shutil.copytree(cornell_folder, mine)
+    dm = GraspDataModule(root=str(mine), input_size=64, crop_size=100)
+    dm.setup()
+    assert dm.describe()["source"] == "folder"
