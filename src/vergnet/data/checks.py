@@ -48,11 +48,11 @@ def check_sample(sample: Sample) -> list[Problem]:
 
 
 def load_checked(load: Callable[[SampleRecord], Sample], record: SampleRecord) -> Sample:
-    """``load(record)``, raising ``DataError`` naming the RGB file for a label problem too."""
+    """``load(record)``, raising ``DataError`` naming the label file for a label problem too."""
     sample = load(record)
     problems = check_sample(sample)
     if problems:
-        raise DataError(record.rgb_path, problems[0].message)
+        raise DataError(record.grasps_path, problems[0].message)
     return sample
 
 

@@ -14,6 +14,7 @@ Every configuration error stops here, before training, with a message that names
 
 from __future__ import annotations
 
+import inspect
 import logging
 import math
 from pathlib import Path
@@ -164,6 +165,10 @@ class GraspDataModule(L.LightningDataModule):
         _check_number("data.seed", seed, _is_int(seed), "an integer")
         self.lowlight = LowLightConfig.from_mapping(lowlight or {"mode": "none"})
         self.split_cfg = dict(split or {})
+        known = set(inspect.signature(split_records).parameters) - {"records", "test_records"}
+        for key in self.split_cfg:
+            if key not in known:
+                raise ValueError(f"data.split.{key}: unknown key (known: {sorted(known)})")
         self.augment = self._augment(augment)
         self.save_hyperparameters(logger=False)
         self.summary = DatasetSummary()

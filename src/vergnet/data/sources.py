@@ -169,7 +169,10 @@ def resolve_source(
         ensure = generator_for(name)
         base = Path(root).expanduser()
         check_generated_root(base)
-        folder = ensure(base, progress=progress, **params)
+        try:
+            folder = ensure(base, progress=progress, **params)
+        except ValueError as error:
+            raise ValueError(f"data.synthetic ({name} generator): {error}") from error
         source = DataSource("synthetic", fmt, Path(folder), generator=name, params=params)
         if test_params is not None:
             if test_root:
