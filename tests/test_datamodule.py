@@ -8,7 +8,13 @@ import pytest
 import torch
 
 from vergnet.data.datamodule import GraspDataModule
-from vergnet.data.preprocess import choose_center, crop_matrix, prepare_frame, source_window
+from vergnet.data.preprocess import (
+    choose_center,
+    crop_matrix,
+    network_input,
+    prepare_frame,
+    source_window,
+)
 from vergnet.data.sample import DataError
 from vergnet.data.splits import split_records
 from vergnet.data.synthetic import ensure_synthetic
@@ -50,7 +56,7 @@ def test_batch_contents(synthetic_root):
     assert 0 <= batch["rgb_dark"].min() and batch["rgb_dark"].max() <= 1
 
 
-@pytest.mark.parametrize("modality, channels", [("depth", 1), ("rgb", 3), ("rgbd", 4)])
+@pytest.mark.parametrize("modality, channels", [("depth", 1), ("rgb", 3), ("rgbd", 4), ("rgd", 3)])
 def test_modality_channels(synthetic_root, modality, channels):
     dm = make_dm(synthetic_root, modality=modality)
     assert dm.in_channels == channels and dm.dataset("val")[0]["x"].shape[0] == channels
@@ -201,3 +207,28 @@ def test_fixed_views_cache_their_crop(synthetic_root):
     train = dm.dataset("train")
     train[0]
     assert not train._fixed  # training views are augmented: never cached
+
+
+def test_rgd_is_red_green_and_depth_hand_built():
+    """Redmon & Angelova's input: depth in place of blue, each channel normalised as elsewhere."""
+    rgb = np.empty((4, 4, 3), np.float32)
+    rgb[..., 0], rgb[..., 1], rgb[..., 2] = 0.2, 0.5, 0.8  # image mean 0.5
+    depth = np.full((4, 4), 0.7, np.float32)
+    depth[0, 0] = 0.9  # depth mean (15 * 0.7 + 0.9) / 16 = 0.7125
+    x = network_input(rgb, depth, "rgd")
+    assert x.shape == (3, 4, 4)
+    torch.testing.assert_close(x[0], torch.full((4, 4), -0.3))
+    torch.testing.assert_close(x[1], torch.zeros(4, 4))
+    expected = torch.full((4, 4), 0.7 - 0.7125)
+    expected[0, 0] = 0.9 - 0.7125
+    torch.testing.assert_close(x[2], expected)
+    far = np.full((4, 4), 3.0, np.float32)
+    far[0, 0] = 0.5  # clipped to [-1, 1] like the depth channel everywhere
+    assert network_input(rgb, far, "rgd")[2].min() == -1.0
+
+
+def test_rgd_batches_are_rgbd_channels_reordered(synthetic_root):
+    rgbd = make_dm(synthetic_root, modality="rgbd").dataset("test")[0]
+    rgd = make_dm(synthetic_root, modality="rgd").dataset("test")[0]
+    torch.testing.assert_close(rgd["x"], rgbd["x"][[1, 2, 0]], rtol=0, atol=0)
+    torch.testing.assert_close(rgd["rgb"], rgbd["rgb"])  # the clean picture stays RGB
