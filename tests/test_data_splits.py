@@ -56,6 +56,9 @@ def test_split_all_is_every_image_unaugmented(train_root):
         torch.testing.assert_close(a["matrix"], b["matrix"])
     with pytest.raises(ValueError, match="split must be one of"):
         dm.dataset("holdout")
+    fixed = dm.dataset("train", fixed=True)  # the training images as test images are scored
+    assert not fixed.train and fixed.records == dm.splits["train"] and dm.dataset("train").train
+    torch.testing.assert_close(fixed[0]["x"], everything[position[fixed.records[0].id]]["x"])
 
 
 def test_test_root_is_the_whole_test_set_in_its_own_format(train_root, test_folder):

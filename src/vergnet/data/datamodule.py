@@ -175,7 +175,7 @@ class GraspDataModule(L.LightningDataModule):
         self.source: DataSource | None = None
         self.effective_lowlight: dict = {}
         self.splits: dict[str, list[SampleRecord]] = {}
-        self._datasets: dict[str, GraspDataset] = {}
+        self._datasets: dict[tuple[str, bool], GraspDataset] = {}
         self._seen_failures: set[str] = set()
 
     @staticmethod
@@ -352,18 +352,23 @@ class GraspDataModule(L.LightningDataModule):
             lowlight=self.lowlight,
         )
 
-    def dataset(self, split: str) -> GraspDataset:
-        """A split's dataset: "train" (augmented), "val", "test" or "all" (never augmented)."""
+    def dataset(self, split: str, fixed: bool | None = None) -> GraspDataset:
+        """A split's dataset: "train" (augmented), "val", "test" or "all" (never augmented).
+
+        ``fixed=True`` serves any split in the fixed (evaluation) view: un-augmented, darkened
+        with per-image seeds, e.g. to score the training images as the test images are scored.
+        """
         if split not in SPLITS:
             raise ValueError(f"split must be one of {SPLITS}, got {split!r}")
         if not self.splits:
             self.setup()
-        if split not in self._datasets:
+        train = split == "train" and not fixed
+        key = (split, train)
+        if key not in self._datasets:
             records = self.splits[split]
             if split == "val" and not records:  # val_fraction = 0: validate on the test split
                 records = self.splits["test"]
-            train = split == "train"
-            self._datasets[split] = GraspDataset(
+            self._datasets[key] = GraspDataset(
                 records,
                 self._load,
                 self.view(train=train),
@@ -372,7 +377,7 @@ class GraspDataModule(L.LightningDataModule):
                 skip_bad=self.hparams.skip_bad,
                 keep_darkened=isinstance(self._load, SampleCache),
             )
-        return self._datasets[split]
+        return self._datasets[key]
 
     # --- loaders -----------------------------------------------------------------------------
 
