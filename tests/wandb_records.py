@@ -7,6 +7,7 @@ Current wandb writes offline runs only in its binary log (LevelDB-style blocks o
 from __future__ import annotations
 
 import struct
+import time
 from pathlib import Path
 
 from wandb.proto import wandb_internal_pb2
@@ -40,8 +41,20 @@ def read_records(path: str | Path) -> list:
     return out
 
 
-def summarize(path: str | Path) -> dict:
-    """{"history": set of logged keys, "config": set of config keys, "run": the run record}."""
+def summarize(path: str | Path, wait_s: float = 60.0) -> dict:
+    """{"history": set of logged keys, "config": set of config keys, "run": the run record}.
+
+    Waits (up to ``wait_s``) for the run's exit record: wandb's writer can flush the file a moment
+    after ``wandb.finish()`` returns, and a loaded machine makes that moment long.
+    """
+    deadline = time.monotonic() + wait_s
+    while time.monotonic() < deadline:
+        try:
+            if any(r.WhichOneof("record_type") == "exit" for r in read_records(path)):
+                break
+        except Exception:  # a record still being written
+            pass
+        time.sleep(0.2)
     history, config, run = set(), set(), None
     for r in read_records(path):
         kind = r.WhichOneof("record_type")
