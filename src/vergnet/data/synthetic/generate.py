@@ -57,8 +57,8 @@ def _resolve_params(
     thin_fraction: float = 0.25,
 ) -> dict:
     """Validate the generator's parameters and fill in the defaults that depend on others."""
-    if layout not in LAYOUTS:
-        raise ValueError(f"layout must be one of {LAYOUTS}, got {layout!r}")
+    if layout not in format_names():
+        raise ValueError(f"layout must be one of {format_names()}, got {layout!r}")
     if int(num_images) != num_images or num_images < 1:
         raise ValueError(f"num_images must be a positive integer, got {num_images!r}")
     if num_objects is None:
@@ -358,7 +358,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--num-images", type=int, default=300)
     parser.add_argument("--num-objects", type=int, default=None, help="default: num_images / 3.7")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--layout", choices=LAYOUTS, default="cornell")
+    parser.add_argument("--layout", choices=format_names(), default="cornell")
     parser.add_argument(
         "--size",
         type=int,
