@@ -10,7 +10,7 @@ test_format: null         # test_root's format when it differs from format
 modality: rgbd            # set by the modality group: depth | rgb | rgbd | rgd (R, G, depth)
 input_size: 224           # network input, px
 crop_size: 224            # crop window in frame px (Cornell: native pixels, as GR-ConvNet); null = whole shorter side
-# lowlight: set by the lowlight group (conf/lowlight/*.yaml); data.lowlight.gamma=... also works
+lowlight: ${lowlight}      # the top-level lowlight node (lowlight=g1.8, lowlight.gamma=1.33)
 darken_dark_copy: false   # true: darken a make_lowlight.py copy (lowlight_manifest.json) once more on purpose
 split:
   mode: image             # image | object (object ids from object_ids.csv / data.id_map, else blocks) | lists
