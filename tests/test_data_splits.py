@@ -59,6 +59,10 @@ def test_split_all_is_every_image_unaugmented(train_root):
     fixed = dm.dataset("train", fixed=True)  # the training images as test images are scored
     assert not fixed.train and fixed.records == dm.splits["train"] and dm.dataset("train").train
     torch.testing.assert_close(fixed[0]["x"], everything[position[fixed.records[0].id]]["x"])
+    batches = list(dm.eval_dataloader("train"))  # what eval.py split=train scores
+    assert [i for b in batches for i in b["id"]] == [r.id for r in dm.splits["train"]]
+    torch.testing.assert_close(batches[0]["x"][0], fixed[0]["x"])
+    assert [b["id"] for b in dm._loader("val")] == [b["id"] for b in dm.val_dataloader()]
 
 
 def test_test_root_is_the_whole_test_set_in_its_own_format(train_root, test_folder):

@@ -388,7 +388,7 @@ class GraspDataModule(L.LightningDataModule):
             return 0, 1
         return int(trainer.global_rank), int(trainer.world_size)
 
-    def _loader(self, dataset: GraspDataset, sampler, batch_size: int) -> DataLoader:
+    def _make_loader(self, dataset: GraspDataset, sampler, batch_size: int) -> DataLoader:
         h = self.hparams
         return DataLoader(
             dataset,
@@ -405,15 +405,22 @@ class GraspDataModule(L.LightningDataModule):
         dataset = self.dataset("train")
         rank, world = self._rank()
         sampler = TrainSampler(len(dataset), self.hparams.seed, num_replicas=world, rank=rank)
-        return self._loader(dataset, sampler, self.hparams.batch_size)
+        return self._make_loader(dataset, sampler, self.hparams.batch_size)
 
     def eval_dataloader(self, split: str) -> DataLoader:
-        """A fixed split in order, this rank's unpadded shard (every image once over all ranks)."""
-        dataset = self.dataset(split)
+        """Any split in the fixed view (``dataset(split, fixed=True)``: the training images too),
+        in order, this rank's unpadded shard: every image once over all ranks."""
+        dataset = self.dataset(split, fixed=True)
         rank, world = self._rank()
         h = self.hparams
         sampler = EvalSampler(len(dataset), num_replicas=world, rank=rank)
-        return self._loader(dataset, sampler, h.eval_batch_size or h.batch_size)
+        return self._make_loader(dataset, sampler, h.eval_batch_size or h.batch_size)
+
+    def _loader(self, split: str, shuffle: bool = False) -> DataLoader:
+        """``eval_dataloader(split)``, under the name ``evaluation.test_model`` calls."""
+        if shuffle:
+            raise ValueError("evaluation loaders are never shuffled")
+        return self.eval_dataloader(split)
 
     def val_dataloader(self) -> DataLoader:
         return self.eval_dataloader("val")
