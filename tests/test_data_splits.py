@@ -62,7 +62,8 @@ def test_split_all_is_every_image_unaugmented(train_root):
     batches = list(dm.eval_dataloader("train"))  # what eval.py split=train scores
     assert [i for b in batches for i in b["id"]] == [r.id for r in dm.splits["train"]]
     torch.testing.assert_close(batches[0]["x"][0], fixed[0]["x"])
-    assert [b["id"] for b in dm._loader("val")] == [b["id"] for b in dm.val_dataloader()]
+    dm.test_split = "val"  # what evaluation.test_model sets for eval.py split=val
+    assert [b["id"] for b in dm.test_dataloader()] == [b["id"] for b in dm.val_dataloader()]
 
 
 def test_test_root_is_the_whole_test_set_in_its_own_format(train_root, test_folder):

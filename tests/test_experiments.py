@@ -30,27 +30,37 @@ def sweep_params(cfg) -> dict:
         ("table1_cornell", {"model": 5, "lowlight": 3}),
         ("table2_jacquard", {"model": 5, "lowlight": 3}),
         ("thresholds", {"model": 2, "lowlight": 3}),
-        ("ablation", {"+ablation": 3}),
+        ("ablation", {"ablation": 3, "seed": 3}),
     ],
 )
 @pytest.mark.parametrize("scale", ["cpu", "smoke", "full"])
-def test_experiments_compose_at_both_scales(name, axes, scale):
+def test_experiments_compose_at_every_scale(name, axes, scale):
     cfg = compose_train(f"experiment={name}", f"scale={scale}")
-    assert cfg.experiment_name == name
-    assert cfg.hydra.mode.name == "MULTIRUN"
+    assert cfg.experiment_name == name and cfg.seed == 1
+    # One cell runs on its own; the grid is a multirun (-m) over the sweeper's params.
+    assert cfg.hydra.mode is None
     params = sweep_params(cfg)
-    assert {k: len(v.split(",")) for k, v in params.items()} == axes
+    assert {k: len(str(v).split(",")) for k, v in params.items()} == axes
     # A size preset never changes the data source: the table experiments pick the real dataset
     # at every scale, the ablation keeps the default (synthetic) data.
     assert (cfg.data.synthetic is None) == (name != "ablation")
+    if name == "ablation":  # a separate 1,000-image test set, 300 (96 at smoke) training images
+        assert cfg.data.synthetic.test_images == 1000
+        assert cfg.data.synthetic.num_images == (96 if scale == "smoke" else 300)
     if scale == "cpu":  # half-width networks
         assert cfg.width == 0.5 and cfg.data.input_size == 112
     elif scale == "smoke":
         assert cfg.width == 0.25 and cfg.trainer.max_epochs == 3
-        assert name != "ablation" or cfg.data.synthetic.num_images == 96
     else:  # the papers' sizes
         assert cfg.width == 1.0
         assert cfg.data.input_size == (300 if name in ("table2_jacquard", "thresholds") else 224)
+
+
+def test_a_table_experiment_on_synthetic_data_is_an_explicit_choice():
+    cfg = compose_train("experiment=table1_cornell", "data=synthetic", "scale=cpu")
+    assert cfg.data.synthetic is not None and cfg.data.format == "cornell"
+    cfg = compose_train("experiment=thresholds", "data=synthetic_jacquard", "scale=cpu")
+    assert cfg.data.synthetic is not None and cfg.data.format == "jacquard"
 
 
 @pytest.mark.parametrize(
@@ -61,12 +71,30 @@ def test_experiments_compose_at_both_scales(name, axes, scale):
         ("rgbd_bfe", "rgbd", True),
     ],
 )
-def test_ablation_jobs_are_table_three(job, modality, bfe):
-    cfg = compose_train("experiment=ablation", f"+ablation={job}")
+def test_ablation_rows_are_table_three(job, modality, bfe):
+    cfg = compose_train("experiment=ablation", f"ablation={job}")
     assert cfg.model.name == "vergnet"
     assert cfg.data.modality == modality and cfg.enhancement.enabled is bfe
     assert cfg.model.net.in_channels == (1 if modality == "depth" else 4)
     assert cfg.lowlight.gamma == 1.5
+    assert compose_train("experiment=ablation").data.modality == "rgbd"  # the default cell
+
+
+def test_ablation_grid_runs_cells_as_a_multirun(tmp_path, data_dir):
+    sweep_dir = tmp_path / "multirun"
+    run_cli(
+        "train.py",
+        ["-m", "experiment=ablation", "ablation=depth_baseline,rgbd_bfe", "seed=1", "debug=fdr",
+         *TINY, "synthetic_test_images=0", f"paths.data_dir={data_dir}",
+         f"paths.log_dir={tmp_path / 'logs'}", f"hydra.sweep.dir={sweep_dir}"],
+        tmp_path,
+    )  # fmt: skip
+    rows = [json.loads((sweep_dir / j / "metrics.json").read_text()) for j in "01"]
+    assert [(r["modality"], r["enhancement_trained"], r["seed"]) for r in rows] == [
+        ("depth", False, 1),
+        ("rgbd", True, 1),
+    ]
+    assert not (sweep_dir / "2").exists()
 
 
 def test_finetune_needs_a_checkpoint_and_lowers_lr():

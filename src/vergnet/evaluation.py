@@ -434,13 +434,9 @@ def evaluate(cfg: DictConfig, overrides: list[str] | None = None) -> dict:
 
 
 def test_model(trainer: L.Trainer, module: GraspModule, datamodule, split: str, ckpt_path=None):
-    """``trainer.test`` on ``split`` of ``datamodule`` (the test split through its own loader)."""
-    if split == "test":
-        return trainer.test(module, datamodule=datamodule, ckpt_path=ckpt_path)
-    datamodule.prepare_data()
-    datamodule.setup("test")
-    loader = datamodule._loader(split, shuffle=False)
-    return trainer.test(module, dataloaders=loader, ckpt_path=ckpt_path)
+    """``trainer.test`` on ``split`` of ``datamodule`` (its rank-sharded evaluation loader)."""
+    datamodule.test_split = split
+    return trainer.test(module, datamodule=datamodule, ckpt_path=ckpt_path)
 
 
 def _finish_wandb(loggers: list) -> None:

@@ -172,6 +172,7 @@ class GraspDataModule(L.LightningDataModule):
         self.augment = self._augment(augment)
         self.save_hyperparameters(logger=False)
         self.summary = DatasetSummary()
+        self.test_split = "test"  # what test_dataloader serves (eval.py split=val|train|all)
         self.source: DataSource | None = None
         self.effective_lowlight: dict = {}
         self.splits: dict[str, list[SampleRecord]] = {}
@@ -416,17 +417,12 @@ class GraspDataModule(L.LightningDataModule):
         sampler = EvalSampler(len(dataset), num_replicas=world, rank=rank)
         return self._make_loader(dataset, sampler, h.eval_batch_size or h.batch_size)
 
-    def _loader(self, split: str, shuffle: bool = False) -> DataLoader:
-        """``eval_dataloader(split)``, under the name ``evaluation.test_model`` calls."""
-        if shuffle:
-            raise ValueError("evaluation loaders are never shuffled")
-        return self.eval_dataloader(split)
-
     def val_dataloader(self) -> DataLoader:
         return self.eval_dataloader("val")
 
     def test_dataloader(self) -> DataLoader:
-        return self.eval_dataloader("test")
+        """The split ``trainer.test`` scores: ``test_split`` ("test" unless evaluation sets it)."""
+        return self.eval_dataloader(self.test_split)
 
     def predict_dataloader(self) -> DataLoader:
         return self.eval_dataloader("test")
