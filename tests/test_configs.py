@@ -109,3 +109,16 @@ def test_preflight_lets_good_command_lines_through():
 def test_optimizer_and_scheduler_groups():
     cfg = compose_train("optimizer=sgd", "scheduler=none")
     assert cfg.optimizer._target_ == "torch.optim.SGD" and cfg.scheduler is None
+
+
+def test_composing_a_config_does_not_import_torch():
+    """--help, --cfg and shell completion compose the config: they must not pay for torch."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, vergnet.configs as c; c.register(); "
+        "print(sorted(m for m in ('torch', 'torchmetrics', 'lightning', 'cv2') if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]", out.stdout

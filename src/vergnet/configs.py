@@ -7,8 +7,9 @@ closed: ``decode.min_distnace=5`` or ``+decode.foo=1`` is a composition error na
 
 ``check_overrides(cfg, overrides)`` catches what a schema cannot: a ``+key=value`` that adds a key
 nothing reads (``+optimizer.lrr=0.1``, the form Hydra's own error message suggests, used to run
-with no effect). Entry points call both before anything runs. This module imports Hydra; the
-robot path (``vergnet.inference``) never imports it.
+with no effect). Entry points call both before anything runs. This module imports Hydra and no
+torch (the schemas live in torch-free modules), so ``--help``, ``--cfg`` and shell completion are
+quick; the robot path (``vergnet.inference``) never imports it.
 """
 
 from __future__ import annotations
@@ -20,8 +21,8 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import DictConfig, OmegaConf
 
 from vergnet.config import register_resolvers
-from vergnet.data.lowlight import LowLightConfig
-from vergnet.grasp_maps import DecodeConfig
+from vergnet.data.lowlight_config import LowLightConfig
+from vergnet.decode_config import DecodeConfig
 from vergnet.losses.config import EnhancementConfig, LossConfig
 from vergnet.metrics.config import MetricConfig
 
