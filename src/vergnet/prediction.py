@@ -56,9 +56,10 @@ def read_depth_file(path: str | Path, depth_unit: str = "m") -> tuple[np.ndarray
 
 def overlay(rgb: np.ndarray, det: Detections, labels=None) -> np.ndarray:
     """The PNG of one prediction -> uint8 RGB: the frame with the crop window (white), ground truth
-    when given (red) and the predicted grasps (green, yellow jaws; the best one thicker), next to
-    the quality map warped onto the frame, and the enhanced image when there is one."""
-    from vergnet.viz import GREEN, RED, YELLOW, colorize, draw_grasps, image_grid
+    when given and the predicted grasps (the project's colours, ``vergnet.viz``: ground truth
+    green with yellow jaws, predictions magenta on top, the best one thicker), next to the quality
+    map warped onto the frame, and the enhanced image when there is one."""
+    from vergnet.viz import PRED_COLOR, colorize, draw_grasps, draw_truth_and_prediction, image_grid
 
     s = det.input_size - 1
     window = np.array([[0.0, 0.0], [s, 0.0], [s, s], [0.0, s]])
@@ -67,9 +68,9 @@ def overlay(rgb: np.ndarray, det: Detections, labels=None) -> np.ndarray:
     rows = det.as_array()
 
     def decorate(image):
-        canvas = draw_grasps(image, labels, RED, 1) if labels is not None else image
-        canvas = draw_grasps(canvas, rows[1:], GREEN, 1, jaw_color=YELLOW)
-        canvas = draw_grasps(canvas, rows[:1], GREEN, 2, jaw_color=YELLOW)
+        empty = np.zeros((0, 5))
+        canvas = draw_truth_and_prediction(image, rows[1:], labels if labels is not None else empty)
+        canvas = draw_grasps(canvas, rows[:1], PRED_COLOR, 3)
         cv2.polylines(canvas, [np.rint(corners).astype(np.int32)], True, (255, 255, 255), 1)
         return canvas
 
