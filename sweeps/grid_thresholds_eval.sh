@@ -6,6 +6,6 @@ cd "$(dirname "$0")/.."
 ckpt="$1"; shift
 exec .venv/bin/python src/eval.py -m ckpt_path="$ckpt" \
   experiment_name=eval_conditions \
-  data.lowlight.gamma=1.2,1.5,1.8 \
+  lowlight.gamma=1.2,1.5,1.8 \
   data.eval_crop=gt_center,image_center,mask_center \
   "$@"
