@@ -19,6 +19,12 @@ ANGLE_SMOOTHINGS = ("cos_sin", "angle")
 BLUR_EDGES = ("reflect", "nearest")
 
 
+# Openings are stored in the maps as opening / OPENING_SCALE (px), and decoded with the SAME
+# constant (GUIDE §2: GR-ConvNet encoded with output_size / 2 and decoded with 150). The one home of
+# the default; every encoder and decoder takes it from here or from a DecodeConfig.
+OPENING_SCALE = 150.0
+
+
 @dataclass(frozen=True)
 class DecodeConfig:
     """How maps become grasps. Distances are in output-map pixels; ``opening_scale`` must equal
@@ -39,7 +45,7 @@ class DecodeConfig:
     ("ratio") or ``jaw_px`` ("fixed").
     """
 
-    opening_scale: float = 150.0
+    opening_scale: float = OPENING_SCALE
     quality_sigma: float = 2.0  # Gaussian smoothing of Q before peak picking (GR-ConvNet: 2)
     angle_sigma: float = 2.0  # smoothing of the angle (see angle_smoothing)
     opening_sigma: float = 1.0

@@ -27,7 +27,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 
-from vergnet.decode_config import DecodeConfig, kernel_radius
+from vergnet.decode_config import OPENING_SCALE, DecodeConfig, kernel_radius
 from vergnet.grasp import check_grasps
 
 MAP_KEYS = ("quality", "cos", "sin", "opening")
@@ -36,7 +36,7 @@ MAP_KEYS = ("quality", "cos", "sin", "opening")
 def encode_grasp_maps(
     grasps: Tensor,
     size: tuple[int, int],
-    opening_scale: float = 150.0,
+    opening_scale: float = OPENING_SCALE,
     quality_fraction: float = 1 / 3,
 ) -> dict[str, Tensor]:
     """Grasp rows ``Tensor[N, 5]`` -> target maps, each ``Tensor[1, H, W]`` float32.

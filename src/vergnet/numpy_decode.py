@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from vergnet.decode_config import DecodeConfig, kernel_radius
+from vergnet.decode_config import OPENING_SCALE, DecodeConfig, kernel_radius
 from vergnet.detections import wrap_angle
 
 MAP_KEYS = ("quality", "cos", "sin", "opening")
@@ -149,7 +149,7 @@ def decode_grasp_maps(
 
 
 def decode_regression(
-    out: np.ndarray, height: int, width: int, opening_scale: float = 150.0
+    out: np.ndarray, height: int, width: int, opening_scale: float = OPENING_SCALE
 ) -> list[np.ndarray]:
     """AlexNet's (B, 6) output -> per image one grasp row (1, 5) float32, as
     ``vergnet.models.alexnet.decode_regression``."""

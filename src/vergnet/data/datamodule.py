@@ -40,6 +40,7 @@ from vergnet.data.sample import Sample, SampleRecord
 from vergnet.data.samplers import EvalSampler, TrainSampler
 from vergnet.data.sources import DataSource, resolve_source
 from vergnet.data.splits import check_sides, split_records
+from vergnet.decode_config import OPENING_SCALE
 
 log = logging.getLogger(__name__)
 
@@ -100,7 +101,7 @@ class GraspDataModule(L.LightningDataModule):
         augment: dict | None = None,
         train_crop: str = "gt_center",
         eval_crop: str = "gt_center",
-        opening_scale: float = 150.0,
+        opening_scale: float = OPENING_SCALE,
         batch_size: int = 8,
         eval_batch_size: int | None = None,
         num_workers: int = 0,

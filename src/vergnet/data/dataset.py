@@ -41,6 +41,7 @@ from vergnet.data.lowlight import LowLightConfig, darken_to_levels, from_levels
 from vergnet.data.preprocess import choose_center, crop_matrix, prepare_frame, source_window, warp
 from vergnet.data.sample import DataError, Sample, SampleRecord
 from vergnet.data.samplers import item_seed
+from vergnet.decode_config import OPENING_SCALE
 from vergnet.grasp import compose, transform_grasps, translation_matrix
 from vergnet.grasp_maps import encode_grasp_maps
 
@@ -63,7 +64,7 @@ class ViewConfig:
     input_size: int = 224  # network input, px
     crop_size: int | None = 224  # frame px of the crop window; None = the whole (shorter) side
     crop_mode: str = "gt_center"
-    opening_scale: float = 150.0  # must equal the decoder's (one constant, GUIDE §2)
+    opening_scale: float = OPENING_SCALE  # must equal the decoder's (one constant, GUIDE §2)
     augment: AugmentConfig | None = None
     lowlight: LowLightConfig = field(default_factory=LowLightConfig)  # its seed: per-image seeds
 

@@ -17,6 +17,12 @@ import torch
 from torch import Tensor
 from torchmetrics import Metric
 
+from vergnet.metrics.config import (
+    ANGLE_THRESHOLD,
+    GRID_ANGLE_THRESHOLDS,
+    GRID_IOU_THRESHOLDS,
+    IOU_THRESHOLD,
+)
 from vergnet.metrics.functional import (
     _check_top_k,
     _grasp_accuracy_compute,
@@ -41,8 +47,8 @@ class GraspAccuracyGrid(Metric):
 
     def __init__(
         self,
-        iou_thresholds: Sequence[float] = (0.25, 0.30, 0.35),
-        angle_thresholds: Sequence[float] = (30.0, 25.0, 20.0),
+        iou_thresholds: Sequence[float] = GRID_IOU_THRESHOLDS,
+        angle_thresholds: Sequence[float] = GRID_ANGLE_THRESHOLDS,
         top_k: int = 1,
         **kwargs,
     ) -> None:
@@ -93,8 +99,8 @@ class GraspAccuracy(Metric):
 
     def __init__(
         self,
-        iou_threshold: float = 0.25,
-        angle_threshold: float = 30.0,
+        iou_threshold: float = IOU_THRESHOLD,
+        angle_threshold: float = ANGLE_THRESHOLD,
         top_k: int = 1,
         **kwargs,
     ) -> None:

@@ -34,6 +34,7 @@ import torch
 from torch import Tensor
 
 from vergnet.grasp import ANGLE, check_grasps, grasps_to_corners
+from vergnet.metrics.config import ANGLE_THRESHOLD, IOU_THRESHOLD
 
 # Pairs per chunk of the vectorised IoU: bounds memory for huge N x M, and 2k pairs keep the
 # [P, 4, 2] temporaries in cache and below torch's intra-op parallel grain (32k elements), which
@@ -386,8 +387,8 @@ def _grasp_accuracy_compute(correct: Tensor, total: Tensor) -> Tensor:
 def grasp_accuracy(
     preds: Sequence[Tensor],
     targets: Sequence[Tensor],
-    iou_threshold: float = 0.25,
-    angle_threshold: float = 30.0,
+    iou_threshold: float = IOU_THRESHOLD,
+    angle_threshold: float = ANGLE_THRESHOLD,
     top_k: int = 1,
 ) -> Tensor:
     """Fraction of images whose top-``top_k`` predictions hit a target (angle in degrees).
@@ -403,8 +404,8 @@ def grasp_accuracy(
 def per_image_match(
     preds: Sequence[Tensor],
     targets: Sequence[Tensor],
-    iou_threshold: float = 0.25,
-    angle_threshold: float = 30.0,
+    iou_threshold: float = IOU_THRESHOLD,
+    angle_threshold: float = ANGLE_THRESHOLD,
     top_k: int = 1,
 ) -> list[dict]:
     """Per-image details for CSVs, one dict per image:

@@ -23,6 +23,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
+from vergnet.decode_config import OPENING_SCALE
 from vergnet.grasp import check_grasps, wrap_angle
 from vergnet.models.blocks import check_input
 
@@ -30,7 +31,7 @@ MIN_SIZE = 63  # smallest input side for which the final 3x3/2 max-pool still ha
 
 
 def encode_regression(
-    grasps: Tensor, height: int, width: int, opening_scale: float = 150.0
+    grasps: Tensor, height: int, width: int, opening_scale: float = OPENING_SCALE
 ) -> Tensor:
     """Grasp rows Tensor[B, 5] (x, y, angle, opening, jaw; pixels, radians) -> regression targets
     Tensor[B, 6] = (x / width, y / height, cos 2a, sin 2a, opening / s, jaw / s), s = opening_scale.
@@ -52,7 +53,9 @@ def encode_regression(
     )
 
 
-def decode_regression(out: Tensor, height: int, width: int, opening_scale: float = 150.0) -> Tensor:
+def decode_regression(
+    out: Tensor, height: int, width: int, opening_scale: float = OPENING_SCALE
+) -> Tensor:
     """Regression output Tensor[B, 6] -> grasp rows Tensor[B, 1, 5] (one grasp per image, in the
     ``Tensor[N, 5]`` per-image layout the metrics take), angle = atan2(sin, cos) / 2 wrapped into
     [-pi/2, pi/2)."""
