@@ -2,13 +2,12 @@
 
 import csv
 import json
-import subprocess
-import sys
 
 import pytest
 from omegaconf import open_dict
 
-from conftest import ROOT, compose_config
+import cli
+from conftest import compose_config
 from vergnet.evaluation import data_config, evaluate
 from vergnet.training import train
 
@@ -93,9 +92,8 @@ def test_missing_checkpoint_is_a_clear_error(tmp_path, checkpoint):
 def test_eval_multirun_over_gammas(tmp_path, checkpoint):
     ckpt, data_dir = checkpoint
     sweep = tmp_path / "sweep"
-    cmd = [
-        sys.executable,
-        str(ROOT / "src" / "eval.py"),
+    cli.run(
+        "eval.py",
         "-m",
         f"ckpt_path={ckpt}",
         "lowlight.gamma=1.2,1.8",
@@ -103,9 +101,7 @@ def test_eval_multirun_over_gammas(tmp_path, checkpoint):
         "num_panels=1",
         f"paths.data_dir={data_dir}",
         f"hydra.sweep.dir={sweep}",
-    ]
-    run = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
-    assert run.returncode == 0, run.stderr[-3000:]
+    )
     gammas = sorted(
         json.loads((sweep / j / "metrics.json").read_text())["lowlight"]["gamma"] for j in "01"
     )

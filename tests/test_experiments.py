@@ -1,15 +1,14 @@
 """The paper's experiments as configs, multirun end to end, Optuna / SLURM configs, wandb offline."""
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
 
-from conftest import CONF, ROOT, TINY
+import cli
+from conftest import CONF, TINY
 from vergnet.training import build_module, train
 from wandb_records import summarize, wait_for_runs
 
@@ -82,12 +81,11 @@ def test_ablation_rows_are_table_three(job, modality, bfe):
 
 def test_ablation_grid_runs_cells_as_a_multirun(tmp_path, data_dir):
     sweep_dir = tmp_path / "multirun"
-    run_cli(
+    cli.run(
         "train.py",
-        ["-m", "experiment=ablation", "ablation=depth_baseline,rgbd_bfe", "seed=1", "debug=fdr",
+        *["-m", "experiment=ablation", "ablation=depth_baseline,rgbd_bfe", "seed=1", "debug=fdr",
          *TINY, "synthetic_test_images=0", f"paths.data_dir={data_dir}",
          f"paths.log_dir={tmp_path / 'logs'}", f"hydra.sweep.dir={sweep_dir}"],
-        tmp_path,
     )  # fmt: skip
     rows = [json.loads((sweep_dir / j / "metrics.json").read_text()) for j in "01"]
     assert [(r["modality"], r["enhancement_trained"], r["seed"]) for r in rows] == [
@@ -122,20 +120,11 @@ def test_optuna_and_slurm_configs_compose():
     assert slurm.hydra.launcher.tasks_per_node == slurm.trainer.devices
 
 
-def run_cli(
-    script: str, args: list[str], tmp_path: Path, timeout: int = 300
-) -> subprocess.CompletedProcess:
-    cmd = [sys.executable, str(ROOT / "src" / script), *args]
-    run = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=timeout)
-    assert run.returncode == 0, run.stderr[-4000:]
-    return run
-
-
 def test_tiny_multirun_two_jobs(tmp_path, data_dir):
     sweep_dir = tmp_path / "multirun"
-    run_cli(
+    cli.run(
         "train.py",
-        [
+        *[
             "-m",
             "model=vergnet,grconvnet",
             "debug=fdr",
@@ -144,7 +133,6 @@ def test_tiny_multirun_two_jobs(tmp_path, data_dir):
             f"paths.log_dir={tmp_path / 'logs'}",
             f"hydra.sweep.dir={sweep_dir}",
         ],
-        tmp_path,
     )
     for job, model in (("0", "vergnet"), ("1", "grconvnet")):
         out = sweep_dir / job
@@ -202,9 +190,9 @@ def test_wandb_offline_run_directory(tiny_train_cfg, monkeypatch, tmp_path):
 
 
 def test_optuna_two_trials(tmp_path, data_dir):
-    run_cli(
+    cli.run(
         "train.py",
-        [
+        *[
             "-m",
             "hparams_search=optuna",
             "hydra.sweeper.n_trials=2",
@@ -215,6 +203,5 @@ def test_optuna_two_trials(tmp_path, data_dir):
             f"paths.log_dir={tmp_path / 'logs'}",
             f"hydra.sweep.dir={tmp_path / 'optuna'}",
         ],
-        tmp_path,
     )
     assert (tmp_path / "optuna" / "optimization_results.yaml").is_file()

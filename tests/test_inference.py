@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -15,7 +13,8 @@ import pytest
 import torch
 from torch import nn
 
-from conftest import ROOT, TINY, compose_config
+import cli
+from conftest import TINY, compose_config
 from vergnet.checkpoint import load_checkpoint
 from vergnet.data.cornell import discover_cornell, load_cornell
 from vergnet.data.datamodule import GraspDataModule
@@ -366,12 +365,10 @@ def test_predict_cli_writes_json_and_png(tiny, tmp_path):
         tmp_path / "cornell", num_images=2, image_size=(96, 128), progress=False, workers=1
     )
     out = tmp_path / "out"
-    command = [
-        sys.executable, "src/predict.py", f"ckpt_path={tiny.ckpt}", f"input_dir={folder}",
+    cli.run(
+        "predict.py", f"ckpt_path={tiny.ckpt}", f"input_dir={folder}",
         f"hydra.run.dir={out}", "top_k=2", "decode.threshold=-1000", "device=cpu",
-    ]  # fmt: skip
-    done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=120)
-    assert done.returncode == 0, done.stderr[-3000:]
+    )  # fmt: skip
     ids = [r.id for r in discover_cornell(folder)]
     assert len(ids) == 2
     for image_id in ids:

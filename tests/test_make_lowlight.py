@@ -2,8 +2,6 @@
 
 import json
 import os
-import subprocess
-import sys
 from pathlib import Path
 
 import cv2
@@ -11,6 +9,7 @@ import numpy as np
 import pytest
 import tifffile
 
+import cli
 from vergnet.data import lowlight_copy
 from vergnet.data.lowlight import LowLightConfig, darken, sample_seed
 from vergnet.data.lowlight_copy import MANIFEST_NAME, make_lowlight_copy
@@ -211,9 +210,7 @@ def test_hydra_cli(tmp_path):
         pytest.skip(f"the project's config groups are not written yet: {missing}")
     src = write_cornell_tree(tmp_path / "src")
     out = tmp_path / "out"
-    cmd = [
-        sys.executable,
-        str(ROOT / "src" / "make_lowlight.py"),
+    args = [
         "data=cornell",
         f"data.root={src}",
         "lowlight=g1.5",
@@ -222,10 +219,8 @@ def test_hydra_cli(tmp_path):
         "lowlight.seed=11",
         f"out={out}",
         "progress=false",
-        f"hydra.run.dir={tmp_path / 'hydra'}",
     ]
-    run = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120)
-    assert run.returncode == 0, run.stderr[-3000:]
+    cli.run("make_lowlight.py", *args, f"hydra.run.dir={tmp_path / 'hydra'}")
     manifest = json.loads((out / MANIFEST_NAME).read_text())
     assert manifest["format"] == "cornell" and manifest["source_root"] == str(src.resolve())
     light = manifest["lowlight"]
@@ -242,6 +237,6 @@ def test_hydra_cli(tmp_path):
     assert files_under(out) == sorted(files_under(src) + [MANIFEST_NAME])
 
     # a second run onto the same out fails with a clear message and leaves the copy alone
-    again = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120)
-    assert again.returncode != 0 and "overwrite" in again.stderr
+    again = cli.run("make_lowlight.py", *args, f"hydra.run.dir={tmp_path / 'hydra2'}", ok=False)
+    assert again.returncode != 0 and "overwrite" in again.stderr and str(out) in again.stderr
     assert json.loads((out / MANIFEST_NAME).read_text()) == manifest

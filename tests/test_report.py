@@ -10,14 +10,13 @@ from __future__ import annotations
 import csv
 import itertools
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import cv2
 import pytest
 from scipy.stats import binomtest
 
+import cli
 from vergnet.report import (
     Cell,
     collect_metrics,
@@ -456,21 +455,13 @@ def test_make_report(runs, tmp_path):
 
 def test_cli(runs, tmp_path):
     out = tmp_path / "cli"
-    proc = subprocess.run(
-        [
-            sys.executable,
-            str(ROOT / "src" / "report.py"),
-            f"runs=[{runs}]",
-            f"out={out}",
-            f"paths.log_dir={tmp_path / 'logs'}",
-            "note=CPU-sized runs",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        cwd=ROOT,
+    proc = cli.run(
+        "report.py",
+        f"runs=[{runs}]",
+        f"out={out}",
+        f"paths.log_dir={tmp_path / 'logs'}",
+        "note=CPU-sized runs",
     )
-    assert proc.returncode == 0, proc.stderr[-3000:]
     assert "85.0 ± 7.1 (n=2 runs)" in proc.stdout
     assert "CPU-sized runs" in proc.stdout
     assert (out / "report.md").is_file()

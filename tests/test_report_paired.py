@@ -5,13 +5,12 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 from scipy.stats import binomtest
 
+import cli
 from test_report import fake_v2, table_rows, write_outcomes, write_run
 from vergnet.report import (
     collect_metrics,
@@ -84,20 +83,12 @@ def test_compare_names_what_else_differs(tmp_path):
 
 def test_compare_cli(tmp_path):
     a, b = _newcombe_pair(tmp_path)
-    proc = subprocess.run(
-        [
-            sys.executable,
-            str(ROOT / "src" / "report.py"),
-            f"compare=[{a},{b}]",
-            f"out={tmp_path / 'cmp'}",
-            f"paths.log_dir={tmp_path / 'logs'}",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        cwd=ROOT,
+    proc = cli.run(
+        "report.py",
+        f"compare=[{a},{b}]",
+        f"out={tmp_path / 'cmp'}",
+        f"paths.log_dir={tmp_path / 'logs'}",
     )
-    assert proc.returncode == 0, proc.stderr[-3000:]
     assert "A - B = +20.0 points" in proc.stdout and "exact McNemar p" in proc.stdout
     assert (tmp_path / "cmp" / "comparison.json").is_file()
     assert not (tmp_path / "cmp" / "report.md").exists()

@@ -5,29 +5,24 @@ per epoch, so a run resumed from an epoch-end checkpoint replays exactly what th
 did; these tests compare every tensor of the final weights with ``torch.equal``.
 """
 
-import os
 import signal
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 import torch
 
+import cli
 from conftest import ROOT, TINY
 
 EPOCHS, STEPS = 3, 2  # 3 epochs x 2 batches (limit_train_batches in TINY)
 
 
-def _train(run_dir: Path, data_dir: Path, *extra: str) -> subprocess.CompletedProcess:
-    env = {
-        **os.environ,
-        "PYTHONPATH": f"{ROOT / 'tests'}{os.pathsep}{os.environ.get('PYTHONPATH', '')}",
-    }
-    cmd = [sys.executable, str(ROOT / "src" / "train.py"), *TINY,
-           f"trainer.max_epochs={EPOCHS}", "test=false", f"paths.data_dir={data_dir}",
-           f"hydra.run.dir={run_dir}", *extra]  # fmt: skip
-    return subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=600, env=env)
+def _train(run_dir: Path, data_dir: Path, *extra: str):
+    return cli.run(
+        "train.py", *TINY, f"trainer.max_epochs={EPOCHS}", "test=false",
+        f"paths.data_dir={data_dir}", f"hydra.run.dir={run_dir}", *extra,
+        ok=False, extra_path=[ROOT / "tests"],
+    )  # fmt: skip
 
 
 def _weights(path: Path) -> dict:

@@ -5,14 +5,13 @@ checkpoint files in tests/test_checkpoint.py. These are the training entry point
 """
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 import torch
 
-from conftest import ROOT, TINY, compose_config
+import cli
+from conftest import TINY, compose_config
 from vergnet.module import TrainingDiverged
 from vergnet.training import train
 
@@ -87,11 +86,8 @@ def test_init_from_partial_load_reports_what_was_loaded(trained, tiny_train_cfg,
     assert any("init_from=" in r.message and "tensors" in r.message for r in caplog.records)
 
 
-def _cli(*args, cwd=ROOT, timeout=300):
-    return subprocess.run(
-        [sys.executable, str(ROOT / "src" / "train.py"), *args],
-        cwd=cwd, capture_output=True, text=True, timeout=timeout,
-    )  # fmt: skip
+def _cli(*args):
+    return cli.run("train.py", *args, ok=False)
 
 
 @pytest.mark.parametrize(

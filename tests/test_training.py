@@ -2,8 +2,6 @@
 
 import csv
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import lightning as L
@@ -14,7 +12,8 @@ from hydra.core.global_hydra import GlobalHydra
 from hydra.errors import InstantiationException
 from hydra.utils import instantiate
 
-from conftest import CONF, ROOT, TINY
+import cli
+from conftest import CONF, TINY
 from vergnet.models import MODEL_NAMES
 from vergnet.training import build_module, train
 
@@ -228,9 +227,8 @@ def test_ddp_cpu_two_processes_finish_with_the_one_process_metrics(tmp_path, dat
     the run ends with exit 0, one output dir, and a metrics.json / per_image.csv identical to a
     one-process evaluation of the same checkpoint on the same images."""
     run_dir = tmp_path / "run"
-    cmd = [
-        sys.executable,
-        str(ROOT / "src" / "train.py"),
+    cli.run(
+        "train.py",
         "trainer=ddp_cpu",
         *TINY,
         "trainer.devices=2",  # after TINY, which sets 1
@@ -241,9 +239,7 @@ def test_ddp_cpu_two_processes_finish_with_the_one_process_metrics(tmp_path, dat
         f"paths.data_dir={data_dir}",
         f"paths.log_dir={tmp_path / 'logs'}",
         f"hydra.run.dir={run_dir}",
-    ]
-    run = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=600)
-    assert run.returncode == 0, run.stderr[-4000:]
+    )
     summary = json.loads((run_dir / "train_summary.json").read_text())
     assert summary["world_size"] == 2
     assert (run_dir / "train_ddp_process_1.log").is_file()  # rank 1 ran, in the same directory
@@ -251,18 +247,15 @@ def test_ddp_cpu_two_processes_finish_with_the_one_process_metrics(tmp_path, dat
     assert ddp["num_images"] == 4
     assert summary["metrics"]["test/grasp_acc"] == pytest.approx(ddp["grasp_accuracy"])
     one = tmp_path / "eval"
-    cmd = [
-        sys.executable,
-        str(ROOT / "src" / "eval.py"),
+    cli.run(
+        "eval.py",
         f"ckpt_path={summary['best_checkpoint']}",
         "logger=csv",
         "trainer.accelerator=cpu",
         "timing_repeats=2",
         f"paths.data_dir={data_dir}",
         f"hydra.run.dir={one}",
-    ]
-    run = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=600)
-    assert run.returncode == 0, run.stderr[-4000:]
+    )
     single = json.loads((one / "metrics.json").read_text())
     for key in ("num_images", "num_successes", "grasp_accuracy", "grid", "accuracy_ci95"):
         assert ddp[key] == single[key], key
