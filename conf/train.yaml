@@ -38,8 +38,8 @@ run_name: "${model.name}-${data.modality}-g${lowlight.gamma}-bfe_${enhancement.e
 seed: 42
 width: 1.0                    # network width multiplier (channels 32 x width); scale=cpu sets 0.5
 train: true
-test: true                    # test the best checkpoint after fitting
-evaluate: true                # then write metrics.json, per_image.csv and panels (src/report.py reads them)
+test: true                    # then trainer.test of the best checkpoint on eval_split: metrics.json,
+                              # per_image.csv, panels (vergnet/evaluation.py; src/report.py reads them)
 eval_split: test              # the split the post-fit evaluation scores (test | val | all)
 experiment_name: default      # set by experiment configs; the wandb group; recorded in metrics.json
 ckpt_path: null               # resume: ckpt_path=<run>/checkpoints/last.ckpt

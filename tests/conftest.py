@@ -71,7 +71,7 @@ def tiny_train_cfg(tmp_path, data_dir):
     return make
 
 
-@pytest.fixture
+@pytest.fixture(scope="session")
 def shared_data() -> Path:
     if not SHARED_DATA.is_dir():
         pytest.skip(f"real samples not found at {SHARED_DATA} (a fresh clone has no ../shared)")

@@ -18,7 +18,7 @@ def checkpoint(tmp_path_factory):
 
     out = tmp_path_factory.mktemp("train")
     data = tmp_path_factory.mktemp("data")
-    cfg = compose_config("train", [*TINY, "lowlight.noise_std=0.05", "evaluate=false"], out, data)
+    cfg = compose_config("train", [*TINY, "lowlight.noise_std=0.05", "test=false"], out, data)
     train(cfg)
     summary = json.loads((out / "train_summary.json").read_text())
     return summary["best_checkpoint"], data

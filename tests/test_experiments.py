@@ -205,3 +205,16 @@ def test_optuna_two_trials(tmp_path, data_dir):
         ],
     )
     assert (tmp_path / "optuna" / "optimization_results.yaml").is_file()
+
+
+def test_a_sweep_over_optimisers_and_schedulers(tmp_path, data_dir):
+    sweep_dir = tmp_path / "multirun"
+    cli.run("train.py", "-m", "optimizer=adam,sgd", "scheduler=none", "optimizer.lr=0.002",
+            "debug=fdr", *TINY, f"paths.data_dir={data_dir}", f"paths.log_dir={tmp_path / 'logs'}",
+            f"hydra.sweep.dir={sweep_dir}")  # fmt: skip
+    import yaml
+
+    chosen = [yaml.safe_load((sweep_dir / j / ".hydra" / "config.yaml").read_text()) for j in "01"]
+    assert [c["optimizer"]["_target_"] for c in chosen] == ["torch.optim.Adam", "torch.optim.SGD"]
+    assert all(c["optimizer"]["lr"] == 0.002 and c["scheduler"] is None for c in chosen)
+    assert all((sweep_dir / j / "metrics.json").is_file() for j in "01")

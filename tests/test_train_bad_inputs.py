@@ -142,3 +142,16 @@ def test_last_checkpoint_holds_the_final_weights_when_the_metric_stopped_improvi
     differs = [k for k, v in last["state_dict"].items()
                if "running_mean" in k and not torch.equal(v, best["state_dict"][k])]  # fmt: skip
     assert differs
+
+
+def test_an_exploding_run_ends_cleanly(tiny_train_cfg):
+    """lr = 10 blew the outputs up to ~7e11 and a panel died in an unrelated OpenCV call: now it
+    either finishes with its (bad) numbers and pictures, or stops as diverged."""
+    cfg = tiny_train_cfg("optimizer.lr=10", "trainer.max_epochs=2")
+    try:
+        train(cfg)
+    except TrainingDiverged:
+        return
+    out = Path(cfg.paths.output_dir)
+    assert json.loads((out / "metrics.json").read_text())["num_images"] > 0
+    assert (out / "worst.png").is_file() and list(out.glob("panels/epoch_*.png"))

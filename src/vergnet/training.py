@@ -263,10 +263,8 @@ def train(cfg: DictConfig) -> dict[str, float]:
         trainer.fit(module, datamodule=datamodule, ckpt_path=cfg.get("ckpt_path"))
         metrics.update(_to_float(trainer.callback_metrics))
 
-    best = ""
+    best = (trainer.checkpoint_callback.best_model_path if trainer.checkpoint_callback else "") or ""
     if writer is not None:
-        ckpt = trainer.checkpoint_callback.best_model_path if trainer.checkpoint_callback else ""
-        best = ckpt or ""
         if not best:
             rank_zero_info(
                 "no best checkpoint (fast_dev_run or no validation): testing the weights"
