@@ -263,7 +263,9 @@ def train(cfg: DictConfig) -> dict[str, float]:
         trainer.fit(module, datamodule=datamodule, ckpt_path=cfg.get("ckpt_path"))
         metrics.update(_to_float(trainer.callback_metrics))
 
-    best = (trainer.checkpoint_callback.best_model_path if trainer.checkpoint_callback else "") or ""
+    best = (
+        trainer.checkpoint_callback.best_model_path if trainer.checkpoint_callback else ""
+    ) or ""
     if writer is not None:
         if not best:
             rank_zero_info(
