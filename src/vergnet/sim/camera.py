@@ -25,6 +25,8 @@ import pybullet as p
 
 from vergnet.sim.config import CameraConfig
 
+TINY_RENDERER_OFFSET = (0.5, -0.5)  # (u, v) px: where ER_TINY_RENDERER draws a point, less ours
+
 
 @dataclass(frozen=True)
 class Light:
@@ -120,18 +122,20 @@ class Camera:
         view[:3, 3] = -flip @ self.rotation.T @ self.eye
         return view.T.reshape(-1).tolist()
 
-    def projection_matrix(self) -> list[float]:
+    def projection_matrix(self, renderer_offset=TINY_RENDERER_OFFSET) -> list[float]:
         """OpenGL projection matrix from the intrinsics (see the module docstring), column-major.
 
         Pixel edges: the left edge of column 0 is at u = -0.5, the right edge of the last column
-        at u = W - 0.5; row 0 is the top of the image.
+        at u = W - 0.5; row 0 is the top of the image. ``renderer_offset`` (u, v) px: the
+        renderer's own sampling offset, compensated ((0, 0): the plain OpenGL matrix).
         """
         w, h, n, f = self.width, self.height, self.near, self.far
+        du, dv = renderer_offset
         proj = np.zeros((4, 4))
         proj[0, 0] = 2 * self.fx / w
-        proj[0, 2] = 1 - 2 * (self.cx + 0.5) / w
+        proj[0, 2] = 1 - 2 * (self.cx - du + 0.5) / w
         proj[1, 1] = 2 * self.fy / h
-        proj[1, 2] = 2 * (self.cy + 0.5) / h - 1
+        proj[1, 2] = 2 * (self.cy - dv + 0.5) / h - 1
         proj[2, 2] = -(f + n) / (f - n)
         proj[2, 3] = -2 * f * n / (f - n)
         proj[3, 2] = -1.0

@@ -279,7 +279,14 @@ def run_from_config(cfg) -> Run:
     """The composed Hydra config (simulate.yaml) -> ``Run``."""
     from omegaconf import OmegaConf
 
-    node = OmegaConf.to_container(cfg, resolve=True)
+    node = {}
+    for key in cfg:
+        if key == "hydra":
+            continue  # Hydra's own node (it resolves only inside a running job)
+        value = cfg[key]
+        node[key] = (
+            OmegaConf.to_container(value, resolve=True) if OmegaConf.is_config(value) else value
+        )
     protocol, config = split_node(node.get("sim"))
     lowlight_node = node.get("lowlight")
     if lowlight_node is None:

@@ -258,6 +258,37 @@ class World:
         self.light = spec.light
         self.spec = spec
 
+    def restore(self, spec: SceneSpec, settled: list[tuple[str, np.ndarray, np.ndarray]]) -> None:
+        """Rebuild ``spec``'s scene from scratch with its objects at the ``settled`` poses
+        ((object id, centre position, quaternion) in spec order): a fresh copy of a settled scene,
+        identical whatever happened in the world before (no settling needed)."""
+        camera, light = self.camera, self.light
+        self.reset()
+        c, phys = self.client, self.config.physics
+        self._paint_table(spec)
+        friction = (
+            phys.object_lateral_friction,
+            phys.object_spinning_friction,
+            phys.object_rolling_friction,
+        )
+        for obj, (object_id, position, orientation) in zip(spec.objects, settled):
+            if obj.object_id != object_id:
+                raise ValueError(f"restore: {object_id} does not match the spec's {obj.object_id}")
+            body = load_object(
+                c, asset(object_id), obj.scale, obj.mass, position, orientation, obj.color,
+                self.textures.get(obj.texture), friction,
+            )  # fmt: skip
+            self.objects[body] = object_id
+        self.camera, self.light, self.spec = camera, light, spec
+
+    def _paint_table(self, spec: SceneSpec) -> None:
+        c = self.client
+        p.changeVisualShape(self.table, -1, rgbaColor=list(spec.table_color), physicsClientId=c)
+        p.changeVisualShape(
+            self.table, -1, textureUniqueId=self.textures.get(spec.table_texture),
+            physicsClientId=c,
+        )  # fmt: skip
+
     def add_box(self, size, position, mass: float = 0.1, yaw: float = 0.0,
                 color=(0.8, 0.3, 0.2, 1.0)) -> int:  # fmt: skip
         """A box of ``size`` (3,) m at ``position`` (its centre), with the objects' friction: for
