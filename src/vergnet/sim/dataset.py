@@ -213,11 +213,15 @@ class SceneMaker:
         view = index // len(self.objects)
         stats = {"drawn": 0, "too_wide": 0, "off_axis": 0, "candidates": 0, "tried": 0}
         outcomes: dict[str, int] = {}
+        seconds = {"scene": 0.0, "render": 0.0, "labels": 0.0}
         for redraw in range(MAX_REDRAWS + 1):
             rng = scene_rng(self.params["seed"], "dataset", index, redraw)
+            t0 = time.perf_counter()
             spec = sample_scene(self.config, "single", [object_id], rng)
             self.world.build(spec)
+            t1 = time.perf_counter()
             frame = self.world.camera.render(self.world.client, self.world.light)
+            t2 = time.perf_counter()
             body = next(iter(self.world.objects))
             mask = frame.mask(body)
             rows, draw = sample_candidates(
@@ -226,6 +230,10 @@ class SceneMaker:
             for key in ("drawn", "too_wide", "off_axis", "candidates"):
                 stats[key] += draw[key]
             kept, results = label_scene(self.world, self.gripper, spec, rows, frame.depth)
+            t3 = time.perf_counter()
+            seconds["scene"] += t1 - t0
+            seconds["render"] += t2 - t1
+            seconds["labels"] += t3 - t2
             stats["tried"] += len(rows)
             for result in results:
                 outcomes[result] = outcomes.get(result, 0) + 1
@@ -245,6 +253,7 @@ class SceneMaker:
             "outcomes": outcomes,
             **stats,
             "seconds": time.perf_counter() - start,
+            "seconds_split": seconds,  # build + settle, render, candidates + simulated grasps
         }
 
 

@@ -144,10 +144,11 @@ def _tilt_deg(q0, q1) -> float:
 
 
 def execute_grasp(
-    world: World, gripper: Gripper, grasp: WorldGrasp, motion: MotionConfig
+    world: World, gripper: Gripper, grasp: WorldGrasp, motion: MotionConfig, on_closed=None
 ) -> Outcome:
     """Run the whole grasp in ``world`` with ``gripper`` (spawned here, left in place so the
-    caller can look at the end state; call ``gripper.remove()`` afterwards)."""
+    caller can look at the end state; call ``gripper.remove()`` afterwards). ``on_closed``: a
+    function called once the fingers have closed (e.g. to take a picture)."""
     start = time.perf_counter()
     bodies = list(world.objects)
     before = {b: world.pose(b) for b in bodies}
@@ -173,6 +174,8 @@ def execute_grasp(
     gripper.wait(motion.close_time)
     outcome.opening_closed = gripper.opening()
     outcome.touched_after_close = [b for b in bodies if all(gripper.pad_contact(b))]
+    if on_closed is not None:
+        on_closed()
 
     gripper.move_to(gripper.position + [0.0, 0.0, motion.lift_height], motion.lift_speed)
     gripper.shake(motion.shake_time, motion.shake_amplitude, motion.shake_frequency)

@@ -60,18 +60,18 @@ def failure_image_name(key: str, attempt: int) -> str:
 
 
 def grasp_panel(
-    camera_rgb: np.ndarray, after_rgb: np.ndarray | None, row, success: bool, caption: str
+    camera_rgb: np.ndarray, views: list[tuple[str, np.ndarray]], row, success: bool, caption: str
 ) -> np.ndarray:
-    """The frame the network saw with its rectangle, and the end of the grasp seen from the side
-    (well lit), each at half size -> uint8 RGB."""
+    """The frame the network saw with its rectangle, then ``views`` ((label, image): the grasp
+    seen from the side, well lit), each at half size -> uint8 RGB."""
     color = GREEN if success else RED
     tiles = [draw_grasps(camera_rgb, row, color, 2, jaw_color=YELLOW)] if row is not None else [
         camera_rgb
     ]  # fmt: skip
     labels = [f"camera input: {caption}"]
-    if after_rgb is not None:
-        tiles.append(after_rgb)
-        labels.append("after lift + shake (side view)")
+    for label, image in views:
+        tiles.append(image)
+        labels.append(label)
     half = [cv2.resize(t, (t.shape[1] // 2, t.shape[0] // 2), interpolation=cv2.INTER_AREA)
             for t in tiles]  # fmt: skip
     return image_grid(half, labels=labels)
@@ -81,7 +81,7 @@ class TrialEngine:
     """Runs jobs in one process. ``crop``: "depth_center" (the detector's mask_center from the
     depth: label-free), "mask_center" (the rendered object masks: an oracle segmentation) or
     "image_center". ``failure_dir`` / ``success_dir``: where the panels of failed / successful
-    attempts go (None: none)."""
+    attempts go (None: none); ``closed_view``: panels also show the gripper just closed."""
 
     def __init__(
         self,
@@ -92,6 +92,7 @@ class TrialEngine:
         crop: str = "depth_center",
         failure_dir: Path | None = None,
         success_dir: Path | None = None,
+        closed_view: bool = False,
     ):
         self.config = config
         self.lowlight = lowlight
@@ -101,6 +102,7 @@ class TrialEngine:
         self.crop = crop
         self.failure_dir = Path(failure_dir) if failure_dir is not None else None
         self.success_dir = Path(success_dir) if success_dir is not None else None
+        self.closed_view = closed_view
         self.world = World(config)
         self.gripper = Gripper(self.world.client, config.gripper, config.physics.time_step)
         self.observer = Camera(config.camera, OBSERVER_EYE, OBSERVER_TARGET)
@@ -171,28 +173,41 @@ class TrialEngine:
             "crop_center": None if detections is None else list(detections.crop_center),
             "mean_intensity": round(float(rgb.mean()) / 255.0, 5),
         }
-        after = None
+        views: list[tuple[str, np.ndarray]] = []
+        panel_s = 0.0  # rendering and writing panels: counted as render time
+        pictures = self.success_dir is not None or self.failure_dir is not None
+
+        def closed() -> None:
+            if pictures and self.closed_view:
+                views.append(
+                    ("gripper closed", self.observer.render(world.client, world.light).rgb)
+                )
+
         if grasp is None:
             success, reason, details, physics_s = False, "no_grasp", {}, 0.0
         else:
-            outcome = execute_grasp(world, self.gripper, grasp, cfg.motion)
+            outcome = execute_grasp(world, self.gripper, grasp, cfg.motion, on_closed=closed)
             success, reason = outcome.success, outcome.reason
             details, physics_s = outcome.details(), outcome.physics_s
             panel_dir = self.success_dir if success else self.failure_dir
             if panel_dir is not None:
-                after = self.observer.render(world.client, world.light).rgb
+                t_end = time.perf_counter()
+                end = self.observer.render(world.client, world.light).rgb
+                views.append(("after lift + shake (side view)", end))
+                panel_s += time.perf_counter() - t_end
             if clean_up:
                 t_release = time.perf_counter()
                 for body in outcome.held:
                     world.remove(body)
                 release(world, self.gripper, cfg.physics.settle_time)
                 physics_s += time.perf_counter() - t_release
-        render_s = t1 - t0
+        render_s = t1 - t0 + panel_s
+        self.last_views = (rgb, views, row)  # for vergnet.sim.figure
         panel_dir = self.success_dir if success else self.failure_dir
         if panel_dir is not None:
             t_img = time.perf_counter()
             caption = f"{frame_key} {'success' if success else reason}"
-            panel = grasp_panel(rgb, after, row, success, caption)
+            panel = grasp_panel(rgb, views, row, success, caption)
             save_png(panel_dir / failure_image_name(job.key, attempt), panel)
             render_s += time.perf_counter() - t_img
             if not success:
