@@ -25,6 +25,7 @@ detector: checkpoint      # checkpoint | depth_blob (a network-free grasp across
 seed: 0                   # scenes depend only on (seed, trial key): the same seed pairs models
 out_dir: ${paths.output_dir}
 overwrite: false          # true: replace an earlier run's results in out_dir
+resume: false             # true: continue an interrupted run in out_dir (same settings)
 progress: true
 experiment_name: default
 ckpts: {}                 # experiment=robot_sim: one checkpoint per model (ckpts.vergnet=...)

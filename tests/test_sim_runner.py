@@ -147,12 +147,12 @@ def test_earlier_results_are_not_overwritten_silently(tmp_path, data_dir):
     assert simulate(tmp_path, data_dir, *args, "overwrite=true")["complete"]
 
 
-def test_interrupted_run_leaves_no_complete_summary(tmp_path):
+def test_interrupted_run_leaves_no_complete_summary_and_resumes(tmp_path, data_dir):
     out = tmp_path / "run"
     env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}
+    args = ["detector=depth_blob", "sim.num_objects=3", "sim.trials_per_object=4"]
     command = [
-        sys.executable, str(ROOT / "src" / "simulate.py"), "detector=depth_blob",
-        "sim.num_objects=20", "sim.trials_per_object=10", f"hydra.run.dir={out}",
+        sys.executable, str(ROOT / "src" / "simulate.py"), *args, f"hydra.run.dir={out}",
         "progress=false", *SMALL_CAMERA,
     ]  # fmt: skip
     process = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
@@ -161,14 +161,23 @@ def test_interrupted_run_leaves_no_complete_summary(tmp_path):
     while time.time() < deadline and process.poll() is None:
         if results.is_file() and results.read_text().count("\n") >= 2:
             break
-        time.sleep(0.2)
+        time.sleep(0.05)
     assert process.poll() is None, process.stderr.read().decode()[-2000:]
     process.send_signal(signal.SIGKILL)
     process.wait(timeout=30)
     assert not (out / "summary.json").exists()
     assert not list(out.glob(".summary.json*"))  # no temporary half-written summary either
     records = read_results(results)  # a partial last line is dropped, the rest parses
-    assert 2 <= len(records) < 200
+    assert 2 <= len(records) < 12
+    # resume=true finishes it; the files equal an uninterrupted run's
+    with pytest.raises(ValueError, match="other settings"):
+        simulate(tmp_path / "x", data_dir, *args, f"out_dir={out}", "resume=true", "seed=5")
+    summary = simulate(tmp_path / "x", data_dir, *args, f"out_dir={out}", "resume=true")
+    assert summary["complete"] and summary["num_trials"] == 12
+    simulate(tmp_path / "whole", data_dir, *args)
+    assert results.read_bytes() == (tmp_path / "whole" / "results.jsonl").read_bytes()
+    with pytest.raises(FileExistsError, match="nothing to resume"):
+        simulate(tmp_path / "x", data_dir, *args, f"out_dir={out}", "resume=true")
 
 
 def test_configs_compose(tmp_path, data_dir):

@@ -48,7 +48,7 @@ from vergnet.sim.labels import label_scene, sample_candidates
 from vergnet.sim.objects import TEST_RANDOM, catalogue, excluded
 from vergnet.sim.scene import World, sample_scene, scene_rng
 
-GENERATOR_VERSION = 1  # bump when the output changes: it is part of the cache key
+GENERATOR_VERSION = 2  # bump when the output changes: it is part of the cache key
 MANIFEST = "manifest.json"
 MAX_REDRAWS = 2
 PARAMS = ("num_images", "seed", "objects", "num_objects", "image_size", "candidates")

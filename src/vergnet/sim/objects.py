@@ -14,14 +14,17 @@ Their URDF files are not used: the URDFs give every object an inertia of 1 kg m^
 centre of mass at the mesh origin (outside the teddy). Instead each object is built from its mesh
 with ``createMultiBody``: collision = the mesh's convex parts, centre of mass at the centre of the
 mesh's bounding box, inertia computed by Bullet, mass, scale and friction from the scene spec.
-Random objects get a visual mesh of their own, with box-projected texture coordinates (the files
-have none), so that they can carry a texture; everyday objects keep their own visual mesh.
+Random objects get a visual mesh of their own (``textured_mesh_file``), with box-projected
+texture coordinates (the files have none), so that they can carry a texture; everyday objects
+keep their own visual mesh.
 """
 
 from __future__ import annotations
 
 import functools
+import hashlib
 import math
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -29,11 +32,14 @@ import numpy as np
 import pybullet as p
 import pybullet_data
 
+from vergnet.io import atomic_write_text
+
 DATA = Path(pybullet_data.getDataPath())
 RANDOM_COUNT = 1000
 TEST_RANDOM = range(900, 1000)  # random_urdfs in the test split; the rest train
 RANDOM_SCALE = 0.015  # the random_urdfs files' own mesh scale
-TEXTURE_TILE = 0.03  # m per texture repeat on random objects
+TEXTURE_TILE = 0.03  # m per texture repeat on random objects at their files' scale
+MESH_VERSION = 1  # of the textured copies (part of their file names)
 
 
 @dataclass(frozen=True)
@@ -139,10 +145,17 @@ def asset(object_id: str) -> ObjectAsset:
 # --------------------------------------------------------------------------------------------
 
 
-@functools.lru_cache(maxsize=256)
-def _textured_mesh(path: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[int]]:
-    """A flat-shaded triangle soup of the mesh at scale 1: vertices (M, 3), normals (M, 3),
-    box-projected uvs (M, 2) in mesh units (divided by the tile size at load time), indices."""
+def textured_mesh_file(path: str) -> Path:
+    """A copy of the mesh as a flat-shaded triangle soup with box-projected texture coordinates
+    (``vt``: each face projected on the axis plane it faces most, one repeat per
+    ``TEXTURE_TILE`` m at the random objects' own scale) and face normals; written once to the
+    temporary folder. pybullet loads and caches a visual mesh from a file; building it from
+    vertex lists instead leaks about 0.7 MB per call (measured), which a labelling run of
+    thousands of scene copies cannot afford."""
+    digest = hashlib.sha1(f"{MESH_VERSION}:{path}".encode()).hexdigest()[:12]
+    out = Path(tempfile.gettempdir()) / "vergnet-sim-meshes" / f"{Path(path).stem}-{digest}.obj"
+    if out.is_file():
+        return out
     vertices, faces = read_obj(path)
     tris = []
     for face in faces:
@@ -151,16 +164,17 @@ def _textured_mesh(path: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[
     tri = vertices[np.asarray(tris, dtype=np.int64).reshape(-1, 3)]  # (T, 3, 3)
     normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     normal /= np.linalg.norm(normal, axis=1, keepdims=True) + 1e-12
-    axis = np.abs(normal).argmax(axis=1)  # project each face on the plane it faces most
-    planes = np.array([[1, 2], [0, 2], [0, 1]])[axis]  # (T, 2) coordinates kept
+    planes = np.array([[1, 2], [0, 2], [0, 1]])[np.abs(normal).argmax(axis=1)]
     uv = np.take_along_axis(tri, np.repeat(planes[:, None, :], 3, axis=1), axis=2)
-    soup = tri.reshape(-1, 3)
-    return (
-        soup,
-        np.repeat(normal, 3, axis=0),
-        uv.reshape(-1, 2),
-        list(range(len(soup))),
-    )
+    uv = uv * (RANDOM_SCALE / TEXTURE_TILE)
+    lines = [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in tri.reshape(-1, 3)]
+    lines += [f"vt {a:.5f} {b:.5f}" for a, b in uv.reshape(-1, 2)]
+    lines += [f"vn {x:.5f} {y:.5f} {z:.5f}" for x, y, z in normal]
+    for t in range(len(tri)):
+        a, b, c = 3 * t + 1, 3 * t + 2, 3 * t + 3
+        lines.append(f"f {a}/{a}/{t + 1} {b}/{b}/{t + 1} {c}/{c}/{t + 1}")
+    atomic_write_text(out, "\n".join(lines) + "\n")
+    return out
 
 
 def load_object(
@@ -191,17 +205,10 @@ def load_object(
         physicsClientId=client,
     )  # fmt: skip
     if entry.own_visual:
-        vertices, normals, uvs, indices = _textured_mesh(str(DATA / entry.visual))
-        scaled = vertices * np.asarray(mesh_scale)
         visual = p.createVisualShape(
-            p.GEOM_MESH,
-            vertices=scaled.tolist(),
-            indices=indices,
-            normals=normals.tolist(),
-            uvs=(uvs * (mesh_scale[0] / TEXTURE_TILE)).tolist(),
-            rgbaColor=list(color),
-            physicsClientId=client,
-        )
+            p.GEOM_MESH, fileName=str(textured_mesh_file(str(DATA / entry.visual))),
+            meshScale=mesh_scale, rgbaColor=list(color), physicsClientId=client,
+        )  # fmt: skip
     else:
         tint = [1.0, 1.0, 1.0, 1.0] if entry.id in OWN_TEXTURE else list(color)
         visual = p.createVisualShape(

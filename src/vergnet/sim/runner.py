@@ -14,10 +14,14 @@
    timings.jsonl, so that results.jsonl is identical bit for bit for a seed), then write
    summary.json atomically, with ``"complete": true``, after the last one: an interrupted run
    leaves a partial results.jsonl and no summary. Failures get a panel under failures/.
+   ``resume=true`` continues an interrupted run in the same out_dir (same settings, checked
+   against run.json): finished jobs are kept, the rest run; the files come out the same as an
+   uninterrupted run's.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import logging
 import multiprocessing
@@ -41,6 +45,7 @@ from vergnet.sim.summary import (
     SUMMARY_FILE,
     TIMINGS_FILE,
     code_version,
+    read_results,
     summarize,
 )
 from vergnet.sim.trial import TrialEngine, TrialJob
@@ -49,7 +54,8 @@ log = logging.getLogger(__name__)
 
 DETECTORS = ("checkpoint", "depth_blob")
 HYDRA_ENTRIES = (".hydra",)  # what Hydra itself puts in a fresh run folder (plus *.log files)
-OWN_ENTRIES = (RESULTS_FILE, TIMINGS_FILE, SUMMARY_FILE, "failures")
+RUN_FILE = "run.json"  # the run's description, written first: what resume=true checks
+OWN_ENTRIES = (RESULTS_FILE, TIMINGS_FILE, SUMMARY_FILE, RUN_FILE, "failures")
 
 
 @dataclass(frozen=True)
@@ -64,6 +70,7 @@ class Run:
     ckpt_path: str | None = None
     detector: str = "checkpoint"
     overwrite: bool = False
+    resume: bool = False
     progress: bool = True
 
 
@@ -211,7 +218,6 @@ def run_simulation(run: Run) -> dict:
     objects = select_objects(run.protocol, run.config)
     jobs = plan_jobs(run.protocol, objects, run.seed, run.config)
     model = describe_detector(run.detector, run.ckpt_path)
-    prepare_out_dir(run.out_dir, run.overwrite)
     header = {
         **model,
         "scene": run.protocol.scene,
@@ -237,19 +243,30 @@ def run_simulation(run: Run) -> dict:
         "seed": run.seed,
         "code_version": code_version(Path(__file__).resolve().parents[3]),
     }
+    fingerprint = _fingerprint(header)
+    if run.resume:
+        records, timings = _resume_state(run.out_dir, fingerprint)
+    else:
+        prepare_out_dir(run.out_dir, run.overwrite)
+        records, timings = [], []
+        atomic_write_text(
+            run.out_dir / RUN_FILE,
+            json.dumps({"fingerprint": fingerprint, "header": header}, indent=1) + "\n",
+        )
+    finished = {r["trial_key"] for r in records}
+    todo = [job for job in jobs if job.key not in finished]
     log.info(
-        f"simulate: {len(jobs)} {run.protocol.scene} jobs on {len(objects)} "
+        f"simulate: {len(jobs)} {run.protocol.scene} jobs ({len(jobs) - len(todo)} done before) on {len(objects)} "
         f"{run.protocol.objects} objects, {run.protocol.workers} worker(s), model "
         f"{model['model']}, lowlight {header['lowlight']}"
     )
     start = time.perf_counter()
-    records: list[dict] = []
-    timings: list[dict] = []
-    bar = tqdm(total=len(jobs), desc=f"simulate {run.protocol.scene}", unit="job",
-               disable=not run.progress)  # fmt: skip
+    bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc=f"simulate {run.protocol.scene}",
+               unit="job", disable=not run.progress)  # fmt: skip
     results_path, timings_path = run.out_dir / RESULTS_FILE, run.out_dir / TIMINGS_FILE
-    with open(results_path, "w", encoding="utf-8") as out, open(timings_path, "w") as times:
-        for job_records in iter_records(run, jobs):
+    mode = "a" if run.resume else "w"
+    with open(results_path, mode, encoding="utf-8") as out, open(timings_path, mode) as times:
+        for job_records in iter_records(run, todo) if todo else []:
             for record in job_records:
                 # Wall times vary from run to run: they go to their own file, so that
                 # results.jsonl is the same bit for bit for a seed, whatever the workers.
@@ -273,6 +290,49 @@ def run_simulation(run: Run) -> dict:
         f"-{100 * summary['success_ci95'][1]:.1f}); {run.out_dir / SUMMARY_FILE}"
     )
     return summary
+
+
+def _fingerprint(header: dict) -> str:
+    """What must not change between an interrupted run and its resumption."""
+    stable = {k: v for k, v in header.items() if k != "code_version"}
+    return hashlib.sha1(json.dumps(stable, sort_keys=True, default=str).encode()).hexdigest()
+
+
+def _resume_state(out_dir: Path, fingerprint: str) -> tuple[list[dict], list[dict]]:
+    """The finished jobs' records and timings of an interrupted run in ``out_dir`` (the files
+    are rewritten without a job cut off half-way); errors when there is nothing to resume."""
+    if (out_dir / SUMMARY_FILE).is_file():
+        raise FileExistsError(f"{out_dir}: the run is complete (summary.json): nothing to resume")
+    if not (out_dir / RUN_FILE).is_file():
+        raise FileNotFoundError(f"{out_dir}: no {RUN_FILE}: not a simulate.py run to resume")
+    saved = json.loads((out_dir / RUN_FILE).read_text())
+    if saved.get("fingerprint") != fingerprint:
+        raise ValueError(
+            f"{out_dir}: resume=true with other settings than the interrupted run "
+            f"({RUN_FILE}): use the same command line, or a new out_dir"
+        )
+    results = out_dir / RESULTS_FILE
+    records = read_results(results) if results.is_file() else []
+    count: dict[str, int] = {}
+    expected: dict[str, int] = {}  # records a job writes: 1, or a clutter scene's attempts
+    for r in records:
+        count[r["trial_key"]] = count.get(r["trial_key"], 0) + 1
+        expected[r["trial_key"]] = (r.get("clutter") or {}).get("attempts", 1)
+    complete = {key for key, n in count.items() if n == expected[key]}
+    records = [r for r in records if r["trial_key"] in complete]
+    timings_path = out_dir / TIMINGS_FILE
+    lines = timings_path.read_text().splitlines() if timings_path.is_file() else []
+    timings = []
+    for line in lines:
+        try:
+            timing = json.loads(line)
+        except json.JSONDecodeError:
+            continue  # cut off mid-write
+        if timing["trial_key"] in complete:
+            timings.append(timing)
+    atomic_write_text(results, "".join(json.dumps(r, sort_keys=True) + "\n" for r in records))
+    atomic_write_text(timings_path, "".join(json.dumps(t, sort_keys=True) + "\n" for t in timings))
+    return records, timings
 
 
 def run_from_config(cfg) -> Run:
@@ -300,6 +360,7 @@ def run_from_config(cfg) -> Run:
         ckpt_path=node.get("ckpt_path"),
         detector=node.get("detector", "checkpoint"),
         overwrite=bool(node.get("overwrite", False)),
+        resume=bool(node.get("resume", False)),
         progress=bool(node.get("progress", True)),
     )
 
