@@ -129,3 +129,16 @@ def test_depth_window_skips_holes_and_refuses_outside():
     assert depth_at(depth, 17, 25, 5) == pytest.approx(0.55)  # a hole: the window widens
     assert depth_at(depth, 60, 25, 5) is None
     assert depth_at(np.zeros((50, 50)), 25, 25, 5) is None
+
+
+def test_crop_centre_is_the_largest_blob_not_a_point_between_objects():
+    from vergnet.sim.heuristic import largest_blob
+
+    depth = np.full((120, 160), 0.6, np.float32)
+    depth[20:40, 10:30] = 0.55  # small object, left
+    depth[60:100, 110:150] = 0.54  # big object, right
+    depth[5, 5] = 0.0  # a hole is table, not an object
+    blob = largest_blob(depth)
+    ys, xs = np.nonzero(blob)
+    assert (xs.mean(), ys.mean()) == pytest.approx((129.5, 79.5))
+    assert largest_blob(np.full((50, 50), 0.6, np.float32)) is None  # an empty table

@@ -11,7 +11,7 @@ object_ids: null          # or an explicit list: [duck, r905]
 trials_per_object: 10     # single: trials per object (the paper: 10)
 clutter_scenes: 10        # clutter: scenes of 3-6 objects, cleared one grasp at a time
 workers: 1                # processes (one pybullet connection each); results do not depend on it
-crop: depth_center        # depth_center (label-free) | mask_center (rendered masks) | image_center
+crop: depth_center        # crop at the largest blob in depth (label-free) | mask_center (rendered masks) | image_center
 save_failures: true       # a PNG per failed trial under failures/
 
 camera:                   # RealSense D435-like, looking down at the table centre

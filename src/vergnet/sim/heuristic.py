@@ -20,6 +20,28 @@ from vergnet.data.preprocess import foreground_from_depth
 from vergnet.inference import Detections, Grasp
 
 
+def largest_blob(depth: np.ndarray, min_pixels: int = 30, mask=None) -> np.ndarray | None:
+    """(H, W) bool: the largest connected region standing out of the table plane in ``depth``
+    (m, holes <= 0 count as table), or of ``mask`` when given; None when it has fewer than
+    ``min_pixels`` pixels. Where a robot looks first: the biggest thing on the table."""
+    depth = np.asarray(depth, dtype=np.float32)
+    if mask is None:
+        valid = depth > 0
+        if not valid.any():
+            return None
+        filled = np.where(valid, depth, np.median(depth[valid]))
+        fg = foreground_from_depth(filled, min_height=0.006) & valid
+    else:
+        fg = np.asarray(mask, bool)
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(fg.astype(np.uint8), 8)
+    if count <= 1:
+        return None
+    biggest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    if stats[biggest, cv2.CC_STAT_AREA] < min_pixels:
+        return None
+    return labels == biggest
+
+
 class DepthBlobDetector:
     """``margin_px``: added to the blob's width; ``jaw_px``: the jaw size reported."""
 
@@ -36,37 +58,29 @@ class DepthBlobDetector:
         if depth_unit == "mm":
             depth = depth / 1000.0
         h, w = depth.shape
-        filled = np.where(depth > 0, depth, np.median(depth[depth > 0]))
-        fg = (
-            np.asarray(mask, bool)
-            if mask is not None
-            else foreground_from_depth(filled, min_height=0.006)
-        )
-        count, labels, stats, _ = cv2.connectedComponentsWithStats(fg.astype(np.uint8), 8)
+        blob = largest_blob(depth, self.min_pixels, mask)
         grasps = []
         center = ((w - 1) / 2, (h - 1) / 2)
-        if count > 1:
-            biggest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
-            ys, xs = np.nonzero(labels == biggest)
-            if len(xs) >= self.min_pixels:
-                points = np.stack([xs, ys], axis=1).astype(np.float64)
-                mean = points.mean(axis=0)
-                _, vectors = np.linalg.eigh(np.cov((points - mean).T))
-                minor = vectors[:, 0]  # smallest variance first
-                extent = np.ptp((points - mean) @ minor)
-                angle = math.atan2(-minor[1], minor[0])  # opening along (cos a, -sin a)
-                angle = (angle + math.pi / 2) % math.pi - math.pi / 2
-                grasps.append(
-                    Grasp(
-                        float(mean[0]),
-                        float(mean[1]),
-                        angle,
-                        float(extent + self.margin_px),
-                        self.jaw_px,
-                        1.0,
-                    )  # fmt: skip
-                )
-                center = (float(mean[0]), float(mean[1]))
+        if blob is not None:
+            ys, xs = np.nonzero(blob)
+            points = np.stack([xs, ys], axis=1).astype(np.float64)
+            mean = points.mean(axis=0)
+            _, vectors = np.linalg.eigh(np.cov((points - mean).T))
+            minor = vectors[:, 0]  # smallest variance first
+            extent = np.ptp((points - mean) @ minor)
+            angle = math.atan2(-minor[1], minor[0])  # opening along (cos a, -sin a)
+            angle = (angle + math.pi / 2) % math.pi - math.pi / 2
+            grasps.append(
+                Grasp(
+                    float(mean[0]),
+                    float(mean[1]),
+                    angle,
+                    float(extent + self.margin_px),
+                    self.jaw_px,
+                    1.0,
+                )  # fmt: skip
+            )
+            center = (float(mean[0]), float(mean[1]))
         return Detections(
             grasps=grasps[:top_k],
             image_size=(h, w),

@@ -36,6 +36,7 @@ from vergnet.sim.camera import Camera, Frame, sensor_depth
 from vergnet.sim.config import SimConfig
 from vergnet.sim.grasping import execute_grasp, grasp_to_world, release
 from vergnet.sim.gripper import Gripper
+from vergnet.sim.heuristic import largest_blob
 from vergnet.sim.lighting import observe
 from vergnet.sim.scene import World, sample_scene, scene_rng
 from vergnet.viz import GREEN, RED, YELLOW, draw_grasps, image_grid, save_png
@@ -78,9 +79,9 @@ def grasp_panel(
 
 
 class TrialEngine:
-    """Runs jobs in one process. ``crop``: "depth_center" (the detector's mask_center from the
-    depth: label-free), "mask_center" (the rendered object masks: an oracle segmentation) or
-    "image_center". ``failure_dir`` / ``success_dir``: where the panels of failed / successful
+    """Runs jobs in one process. ``crop``: "depth_center" (the centroid of the largest blob
+    standing out of the table in the sensor's depth: label-free), "mask_center" (the same on the
+    rendered object masks: an oracle segmentation) or "image_center". ``failure_dir`` / ``success_dir``: where the panels of failed / successful
     attempts go (None: none); ``closed_view``: panels also show the gripper just closed."""
 
     def __init__(
@@ -231,16 +232,19 @@ class TrialEngine:
     def _detect(self, rgb: np.ndarray, depth: np.ndarray, frame: Frame):
         if not (depth > 0).any():
             return None
-        kwargs = {"top_k": 1, "depth_unit": "m"}
-        if self.crop == "mask_center":
-            kwargs.update(
-                crop="mask_center", mask=np.isin(frame.segmentation, list(self.world.objects))
-            )
-        elif self.crop == "depth_center":
-            kwargs.update(crop="mask_center")
-        else:
-            kwargs.update(crop="image_center")
-        return self.detector.detect(rgb, depth, **kwargs)
+        crop = "image_center"
+        if self.crop in ("depth_center", "mask_center"):
+            # The crop centre: the centroid of the largest thing on the table, in the sensor's
+            # depth (label-free) or in the rendered masks (an oracle segmentation). With one
+            # object it is that object's; in clutter, not a point between two objects.
+            mask = None
+            if self.crop == "mask_center":
+                mask = np.isin(frame.segmentation, list(self.world.objects))
+            blob = largest_blob(depth, mask=mask)
+            if blob is not None:
+                ys, xs = np.nonzero(blob)
+                crop = (float(xs.mean()), float(ys.mean()))
+        return self.detector.detect(rgb, depth, top_k=1, depth_unit="m", crop=crop)
 
     def _target(self, frame: Frame, row) -> str | None:
         """The object under the grasp centre, else the one covering most of a small disc around
