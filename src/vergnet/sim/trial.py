@@ -42,8 +42,8 @@ from vergnet.sim.scene import World, sample_scene, scene_rng
 from vergnet.viz import GREEN, RED, YELLOW, draw_grasps, image_grid, save_png
 
 MAX_FAILURES_IN_A_ROW = 3  # clutter protocol
-OBSERVER_EYE = (0.0, -0.5, 0.32)  # m: panels show the end of a grasp from the side, where the
-OBSERVER_TARGET = (0.0, 0.0, 0.09)  # lifted object is visible under the gripper
+OBSERVER_EYE = (0.0, -0.6, 0.4)  # m: panels show the end of a grasp from the side, where the
+OBSERVER_TARGET = (0.0, 0.0, 0.12)  # lifted object is visible under the gripper
 
 
 @dataclass(frozen=True)
