@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -15,13 +13,14 @@ import pytest
 import torch
 from torch import nn
 
-from conftest import ROOT, TINY, compose_config
+import cli
+from conftest import TINY, compose_config
+from vergnet.checkpoint import load_checkpoint
 from vergnet.data.cornell import discover_cornell, load_cornell
 from vergnet.data.datamodule import GraspDataModule
 from vergnet.data.depth import inpaint_depth
 from vergnet.data.preprocess import crop_matrix, prepare_frame
-from vergnet.evaluation import load_checkpoint
-from vergnet.grasp import transform_grasps
+from vergnet.detections import transform_rows
 from vergnet.inference import Detections, GraspDetector
 from vergnet.prediction import predict
 from vergnet.training import train
@@ -36,7 +35,7 @@ def tiny(tmp_path_factory, data_dir):
     cfg = compose_config("train", [*TINY, "trainer.max_epochs=1", "test=false"], out, data_dir)
     train(cfg)
     ckpt = Path(json.loads((out / "train_summary.json").read_text())["last_checkpoint"])
-    _, data = load_checkpoint(ckpt)
+    data = load_checkpoint(ckpt).data
     records = discover_cornell(next(Path(data["root"]).glob("cornell-*")))
     samples = [load_cornell(r) for r in records[:3]]
     return SimpleNamespace(ckpt=ckpt, data=data, records=records, samples=samples)
@@ -54,8 +53,7 @@ def as_uint8(rgb: np.ndarray) -> np.ndarray:
 class PeakNet(nn.Module):
     """Stub network: one Gaussian bump of Q at input pixel (u, v), constant angle and opening."""
 
-    has_enhancement = False
-    output_kind = "maps"
+    head = "maps"
 
     def __init__(self, u: float, v: float, angle: float, opening: float):
         super().__init__()
@@ -79,8 +77,7 @@ class PeakNet(nn.Module):
 class DepthPeakNet(nn.Module):
     """Stub network whose Q is red minus the normalised depth: input-dependent peaks."""
 
-    has_enhancement = False
-    output_kind = "maps"
+    head = "maps"
 
     def __init__(self):
         super().__init__()
@@ -121,21 +118,22 @@ def test_detect_one_frame_in_original_pixels(detector, tiny):
     assert det.image_size == (h, w) and det.crop_mode == "image_center"
     assert det.crop_center == ((w - 1) / 2, (h - 1) / 2)
     scores = det.scores()
-    assert torch.all(scores[:-1] >= scores[1:])  # best first
-    rows = det.as_tensor()
-    assert rows.shape == (3, 5)
+    assert np.all(scores[:-1] >= scores[1:])  # best first
+    rows = det.as_array()
+    assert rows.shape == (3, 5) and det.as_tensor().shape == (3, 5)
     # Centres lie inside the image and inside the 100 px crop window around its centre.
-    assert torch.all((rows[:, 0] >= (w - 1) / 2 - 50) & (rows[:, 0] <= (w - 1) / 2 + 50))
-    assert torch.all((rows[:, 1] >= (h - 1) / 2 - 50) & (rows[:, 1] <= (h - 1) / 2 + 50))
-    assert torch.all((rows[:, 2] >= -math.pi / 2) & (rows[:, 2] < math.pi / 2))
-    assert torch.all(
-        rows[:, 3] >= 1
-    )  # the decoder keeps openings >= 1 px (untrained nets go negative)
-    # Frame and input grasps differ exactly by the crop matrix (an untrained model may predict
-    # negative openings: the refitted rectangle is the same with positive lengths).
-    back = transform_grasps(rows.double(), det.matrix).float()
-    assert torch.allclose(back[:, :3], det.input_grasps[:, :3], atol=1e-4)
-    assert torch.allclose(back[:, 3:], det.input_grasps[:, 3:].abs(), atol=1e-4)
+    assert np.all((rows[:, 0] >= (w - 1) / 2 - 50) & (rows[:, 0] <= (w - 1) / 2 + 50))
+    assert np.all((rows[:, 1] >= (h - 1) / 2 - 50) & (rows[:, 1] <= (h - 1) / 2 + 50))
+    assert np.all((rows[:, 2] >= -math.pi / 2) & (rows[:, 2] < math.pi / 2))
+    assert np.all(rows[:, 3] >= 1)  # the decoder keeps openings >= 1 px (untrained nets go < 0)
+    # Frame and input grasps differ exactly by the crop matrix.
+    back = transform_rows(rows, det.matrix)
+    np.testing.assert_allclose(back, det.input_grasps, atol=1e-6)
+    # ... which is the torch geometry's (vergnet.grasp) too.
+    from vergnet.grasp import transform_grasps
+
+    torch_back = transform_grasps(torch.from_numpy(rows), torch.from_numpy(det.matrix))
+    np.testing.assert_allclose(torch_back.numpy(), back, atol=1e-9)
     record = json.loads(json.dumps(det.to_dict()))
     assert record["image_size"] == [h, w] and len(record["grasps"]) == 3
     assert record["grasps"][0]["quality"] == pytest.approx(float(scores[0]))
@@ -169,7 +167,7 @@ def test_input_is_evaluations_input(detector, tiny):
     finally:
         hook.remove()
     assert torch.equal(seen[0][0], item["x"])
-    assert torch.allclose(det.matrix.float(), item["matrix"])
+    np.testing.assert_allclose(det.matrix, item["matrix"].double().numpy(), rtol=1e-6)
 
 
 def test_holes_are_inpainted_like_the_readers(detector, tiny):
@@ -182,8 +180,9 @@ def test_holes_are_inpainted_like_the_readers(detector, tiny):
         rgb.astype(np.float32) / 255.0, inpaint_depth(depth), matrix, 64, "rgbd"
     )
     got = detector.prepare(rgb, depth)
-    assert torch.equal(got["x"], expected["x"]) and torch.equal(got["rgb"], expected["rgb"])
-    assert torch.equal(got["matrix"], matrix)
+    assert torch.equal(torch.from_numpy(got["x"]), expected["x"])
+    assert torch.equal(torch.from_numpy(got["rgb"]), expected["rgb"])
+    assert torch.equal(torch.from_numpy(got["matrix"]), matrix)  # bit for bit
 
 
 def test_rgb_and_depth_encodings_agree(detector, tiny):
@@ -325,13 +324,22 @@ def _nan_depth():
         (frame()[0].astype(np.uint16), frame()[1], {}, "dtype uint16"),
         (np.zeros((0, 160, 3), np.uint8), frame()[1], {}, "empty"),
         (frame()[0], frame()[1].astype(bool), {}, "dtype bool"),
-        (frame()[0], frame()[1], {"depth_unit": "cm"}, "depth_unit"),
+        (frame()[0], frame()[1], {"depth_unit": "inch"}, "depth_unit must be one of"),
         (frame()[0], frame()[1], {"depth_unit": "mm"}, "depth_unit='m'"),
-        (frame()[0], frame()[1] * 1000, {}, "millimetres"),
+        (frame()[0], frame()[1] * 1000, {}, "depth_unit='mm'"),
+        (frame()[0], frame()[1] * 300, {"depth_unit": "auto"}, "ambiguous.*'cm' or 'mm'"),
+        (frame()[0], frame()[1] * 10, {"depth_unit": "auto"}, "fits no unit"),
+        (frame()[0], frame()[1] * 1e4, {"depth_unit": "auto"}, "fits no unit"),
+        (frame()[0], frame()[1] / 10, {"depth_unit": "auto"}, "fits no unit"),
+        (frame()[0], np.repeat(frame()[1][..., None], 3, 2), {}, "3 channels"),
+        (frame()[0][:1, :1], frame()[1][:1, :1], {}, "at least 16 px"),
+        (frame(49, 200)[0], frame(49, 200)[1], {}, "less than half the checkpoint's 100 px crop"),
+        (frame()[0], frame()[1], {"crop": (200.0, 50.0)}, r"crop centre \(200, 50\) lies outside"),
+        (frame()[0], frame()[1], {"crop": (-1.0, 50.0)}, "lies outside"),
         (frame()[0], frame()[1], {"crop": "gt_center"}, "ground-truth"),
         (frame()[0], frame()[1], {"top_k": 0}, "top_k"),
         ([frame()[0]] * 2, [frame()[1]], {}, "2 rgb frames but 1 depth"),
-        (frame()[0], [frame()[1]], {}, "rgb is one frame but depth is a batch"),
+        (frame()[0], [frame()[1]], {}, r"rgb is one frame \(120, 160, 3\) but depth is a batch"),
     ],
 )
 def test_bad_frames_raise(rgb, depth, kwargs, message):
@@ -357,12 +365,10 @@ def test_predict_cli_writes_json_and_png(tiny, tmp_path):
         tmp_path / "cornell", num_images=2, image_size=(96, 128), progress=False, workers=1
     )
     out = tmp_path / "out"
-    command = [
-        sys.executable, "src/predict.py", f"ckpt_path={tiny.ckpt}", f"input_dir={folder}",
+    cli.run(
+        "predict.py", f"ckpt_path={tiny.ckpt}", f"input_dir={folder}",
         f"hydra.run.dir={out}", "top_k=2", "decode.threshold=-1000", "device=cpu",
-    ]  # fmt: skip
-    done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=120)
-    assert done.returncode == 0, done.stderr[-3000:]
+    )  # fmt: skip
     ids = [r.id for r in discover_cornell(folder)]
     assert len(ids) == 2
     for image_id in ids:
@@ -421,3 +427,35 @@ def test_predict_jacquard_folder_with_mask_center(tiny, tmp_path, data_dir):
     ys, xs = np.nonzero(mask)  # the crop is centred on the object mask the folder ships
     assert result["crop_mode"] == "mask_center"
     assert result["crop_center"] == pytest.approx([xs.mean(), ys.mean()], abs=1e-6)
+
+
+def test_predict_with_the_onnx_backend_gives_the_torch_grasps(tiny, tmp_path, data_dir):
+    pytest.importorskip("onnxruntime", reason="onnxruntime not installed (pip install '.[export]')")
+    from vergnet.export import export_checkpoint
+
+    ckpt = tmp_path / "model.ckpt"
+    ckpt.write_bytes(tiny.ckpt.read_bytes())
+    export_checkpoint(ckpt, "onnx", verify=False)  # model.onnx + model.onnx.json beside it
+    sample = tiny.samples[2]
+    cv2.imwrite(str(tmp_path / "frame.png"), cv2.cvtColor(as_uint8(sample.rgb), cv2.COLOR_RGB2BGR))
+    np.save(tmp_path / "depth.npy", sample.depth)
+    records = {}
+    for backend in ("torch", "onnx"):
+        out = tmp_path / backend
+        cfg = compose_config(
+            "predict",
+            [f"ckpt_path={ckpt}", f"rgb={tmp_path / 'frame.png'}", f"depth={tmp_path / 'depth.npy'}",
+             f"backend={backend}", "num_threads=1", "top_k=2", "decode.threshold=-1000"],
+            out, data_dir,
+        )  # fmt: skip
+        predict(cfg)
+        records[backend] = json.loads((out / "frame.json").read_text())
+    t, o = records["torch"], records["onnx"]
+    assert (t["settings"]["backend"], o["settings"]["backend"]) == ("torch", "onnx")
+    assert o["settings"]["num_threads"] == 1 and o["settings"]["onnx"].endswith("model.onnx")
+    assert len(t["grasps"]) == len(o["grasps"]) == 2  # the tiny net's peaks differ by 4e-5
+    for a, b in zip(t["grasps"], o["grasps"]):
+        assert [a[k] for k in ("x", "y", "angle")] == pytest.approx(
+            [b[k] for k in ("x", "y", "angle")], abs=1e-5
+        )
+        assert [a["opening"], a["jaw"]] == pytest.approx([b["opening"], b["jaw"]], abs=1e-3)

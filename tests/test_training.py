@@ -1,8 +1,7 @@
 """Training end to end: configs compose, every model trains, resume, determinism, DDP on CPU."""
 
+import csv
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import lightning as L
@@ -13,7 +12,8 @@ from hydra.core.global_hydra import GlobalHydra
 from hydra.errors import InstantiationException
 from hydra.utils import instantiate
 
-from conftest import CONF, ROOT, TINY
+import cli
+from conftest import CONF, TINY
 from vergnet.models import MODEL_NAMES
 from vergnet.training import build_module, train
 
@@ -29,12 +29,14 @@ def test_default_job_config():
     assert cfg.model.name == "vergnet"
     assert cfg.data.modality == "rgbd" and cfg.data.format == "cornell"
     assert cfg.data.synthetic is not None  # the embedded synthetic dataset
-    assert cfg.data.lowlight.mode == "gamma" and cfg.data.lowlight.gamma == 1.5
+    assert cfg.lowlight.mode == "gamma" and cfg.lowlight.gamma == 1.5
     assert cfg.enhancement.enabled is True
     assert cfg.model.net.in_channels == 4
-    assert cfg.optimizer.lr == pytest.approx(1e-3) and cfg.scheduler.name == "cosine"
+    assert cfg.optimizer._target_ == "torch.optim.Adam" and cfg.optimizer.lr == pytest.approx(1e-3)
+    assert cfg.scheduler._target_.endswith("CosineAnnealingLR") and cfg.scheduler.T_max is None
     assert (cfg.loss.lam, cfg.loss.mu) == (1.0, 0.9)
-    assert (cfg.enhancement.alpha, cfg.enhancement.beta, cfg.enhancement.gamma) == (10, 5, 1600)
+    e = cfg.enhancement
+    assert (e.exposure_weight, e.color_weight, e.smoothness_weight) == (10, 5, 1600)
 
 
 @pytest.mark.parametrize(
@@ -48,10 +50,10 @@ def test_modality_group_sets_input_channels(overrides, channels):
 
 
 def test_lowlight_presets_and_plain_keys():
-    assert compose_default("lowlight=g1.8").data.lowlight.gamma == 1.8
-    assert compose_default("lowlight=none").data.lowlight.mode == "none"
-    assert compose_default("lowlight=physical").data.lowlight.mode == "physical"
-    assert compose_default("data.lowlight.gamma=1.33").data.lowlight.gamma == 1.33
+    assert compose_default("lowlight=g1.8").lowlight.gamma == 1.8
+    assert compose_default("lowlight=none").lowlight.mode == "none"
+    assert compose_default("lowlight=physical").lowlight.mode == "physical"
+    assert compose_default("lowlight.gamma=1.33").lowlight.gamma == 1.33
 
 
 def test_enhancement_switch():
@@ -76,6 +78,8 @@ def test_train_then_test_writes_checkpoint_and_summary(tiny_train_cfg):
     summary = json.loads((tmp / "train_summary.json").read_text())
     assert summary["best_checkpoint"].endswith(".ckpt")
     assert (tmp / "checkpoints" / "last.ckpt").is_file()
+    link = tmp / "checkpoints" / "best.ckpt"  # a stable name for the best checkpoint
+    assert link.is_symlink() and link.resolve() == Path(summary["best_checkpoint"]).resolve()
     for key in (
         "val/grasp_acc",
         "test/grasp_acc",
@@ -107,7 +111,7 @@ def test_overfit_one_batch_reduces_grasp_loss(tiny_train_cfg):
         "model=grconvnet",
         "data.augment.rotate90=false",
         "data.augment.zoom=[1.0,1.0]",
-        "scheduler.name=none",
+        "scheduler=none",
     )
     datamodule = instantiate(cfg.data, _convert_="all")
     datamodule.setup()
@@ -188,8 +192,8 @@ def test_resume_from_last_checkpoint(tiny_train_cfg, tmp_path):
 def test_config_errors_name_the_key(tiny_train_cfg):
     cases = {
         "data.modality=thermal": "data.modality",
-        "data.lowlight.gamma=0": "lowlight.gamma",
-        "data.lowlight.noise_std=-0.1": "lowlight.noise_std",
+        "lowlight.gamma=0": "lowlight.gamma",
+        "lowlight.noise_std=-0.1": "lowlight.noise_std",
         "data.eval_crop=random": "data.eval_crop",
         "data.split.train_fraction=1.5": "train_fraction",
     }
@@ -218,27 +222,70 @@ def test_split_that_leaves_a_side_empty(tiny_train_cfg):
         instantiate(cfg.data, _convert_="all").setup()
 
 
-def test_ddp_cpu_two_processes_sync_metrics(tmp_path, data_dir):
-    """Two gloo processes train and test through the CLI: one output dir, and the synchronised
-    test accuracy equals a one-process evaluation of the same checkpoint on the same images."""
+def test_ddp_cpu_two_processes_finish_with_the_one_process_metrics(tmp_path, data_dir):
+    """Two gloo processes train and test through the CLI (world size 2, asserted from the run):
+    the run ends with exit 0, one output dir, and a metrics.json / per_image.csv identical to a
+    one-process evaluation of the same checkpoint on the same images."""
     run_dir = tmp_path / "run"
-    cmd = [
-        sys.executable,
-        str(ROOT / "src" / "train.py"),
+    cli.run(
+        "train.py",
         "trainer=ddp_cpu",
         *TINY,
+        "trainer.devices=2",  # after TINY, which sets 1
+        "trainer.strategy=ddp",
         "data.batch_size=2",
+        "decode.threshold=-1000",  # an untrained net: keep every peak, so rows carry numbers
         "trainer.limit_test_batches=null",  # 4 test images: 2 per rank
         f"paths.data_dir={data_dir}",
         f"paths.log_dir={tmp_path / 'logs'}",
         f"hydra.run.dir={run_dir}",
-    ]
-    run = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=600)
-    assert run.returncode == 0, run.stderr[-4000:]
+    )
     summary = json.loads((run_dir / "train_summary.json").read_text())
-    evaluation = json.loads((run_dir / "metrics.json").read_text())
-    assert evaluation["num_images"] == 4
-    assert summary["metrics"]["test/grasp_acc"] == pytest.approx(evaluation["grasp_accuracy"])
+    assert summary["world_size"] == 2
+    assert (run_dir / "train_ddp_process_1.log").is_file()  # rank 1 ran, in the same directory
+    ddp = json.loads((run_dir / "metrics.json").read_text())
+    assert ddp["num_images"] == 4
+    assert summary["metrics"]["test/grasp_acc"] == pytest.approx(ddp["grasp_accuracy"])
+    one = tmp_path / "eval"
+    cli.run(
+        "eval.py",
+        f"ckpt_path={summary['best_checkpoint']}",
+        "logger=csv",
+        "trainer.accelerator=cpu",
+        "timing_repeats=2",
+        f"paths.data_dir={data_dir}",
+        f"hydra.run.dir={one}",
+    )
+    single = json.loads((one / "metrics.json").read_text())
+    for key in ("num_images", "num_successes", "grasp_accuracy", "grid", "accuracy_ci95"):
+        assert ddp[key] == single[key], key
+    # Same images, same outcomes; numbers agree to float32 precision (other batch compositions).
+    rows = [list(csv.DictReader(open(d / "per_image.csv"))) for d in (run_dir, one)]
+    assert [(r["id"], r["success"]) for r in rows[0]] == [(r["id"], r["success"]) for r in rows[1]]
+    for a, b in zip(*rows):
+        for key in ("best_iou", "score", "x", "y", "opening"):
+            assert float(a[key]) == pytest.approx(float(b[key]), rel=1e-5, abs=1e-4), key
     assert not (tmp_path / "logs").exists() or not any(
         (tmp_path / "logs").rglob("train_summary.json")
     )
+
+
+def test_overfit_check_reads_the_grasp_loss(caplog):
+    import logging
+    from types import SimpleNamespace
+
+    from vergnet.runs import OverfitCheck
+
+    caplog.set_level(logging.INFO)
+    for history, warned in (([2.0, 0.5, 0.1], False), ([2.0, 1.5, 1.0], True)):
+        check = OverfitCheck(min_reduction=10)
+        trainer = SimpleNamespace(is_global_zero=True, callback_metrics={})
+        for value in history:
+            trainer.callback_metrics = {"train/grasp_epoch": torch.tensor(value),
+                                        "train/enhance_epoch": torch.tensor(29.85)}  # fmt: skip
+            check.on_train_epoch_end(trainer, None)
+        caplog.clear()
+        check.on_train_end(trainer, None)
+        record = caplog.records[-1]
+        assert f"grasp loss 2 -> {history[-1]:.4g}" in record.message and "floor" in record.message
+        assert (record.levelno == logging.WARNING) == warned

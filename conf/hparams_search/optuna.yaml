@@ -8,7 +8,10 @@ defaults:
   - override /hydra/sweeper: optuna
 
 optimized_metric: val/grasp_acc
-test: false                    # trials select on validation only; test the winner afterwards
+# Trials are chosen on validation only: each trial's post-fit evaluation scores the VALIDATION split
+# (metrics.json, split=val, with its interval), so the search never sees the test set; evaluate
+# the winner on test afterwards (python src/eval.py ckpt_path=<best trial>/checkpoints/...).
+eval_split: val
 experiment_name: hparams_search
 
 hydra:
@@ -28,7 +31,7 @@ hydra:
       optimizer.lr: tag(log, interval(1e-4, 1e-2))
       loss.lam: interval(0.5, 2.0)
       loss.mu: interval(0.1, 2.0)
-      enhancement.alpha: interval(1.0, 20.0)
-      enhancement.beta: interval(1.0, 10.0)
-      enhancement.gamma: tag(log, interval(100.0, 3200.0))
+      enhancement.exposure_weight: interval(1.0, 20.0)
+      enhancement.color_weight: interval(1.0, 10.0)
+      enhancement.smoothness_weight: tag(log, interval(100.0, 3200.0))
       width: choice(0.25, 0.5, 1.0)

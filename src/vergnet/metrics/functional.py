@@ -34,6 +34,7 @@ import torch
 from torch import Tensor
 
 from vergnet.grasp import ANGLE, check_grasps, grasps_to_corners
+from vergnet.metrics.config import ANGLE_THRESHOLD, IOU_THRESHOLD
 
 # Pairs per chunk of the vectorised IoU: bounds memory for huge N x M, and 2k pairs keep the
 # [P, 4, 2] temporaries in cache and below torch's intra-op parallel grain (32k elements), which
@@ -329,6 +330,24 @@ def _image_success(
     return (hits > 0).reshape(len(preds), iou_thr.numel(), ang_thr_rad.numel())
 
 
+def per_image_grid_success(
+    preds: Sequence[Tensor],
+    targets: Sequence[Tensor],
+    iou_thresholds,
+    angle_thresholds_deg,
+    top_k: int = 1,
+) -> Tensor:
+    """``Tensor[N, I, A]`` bool: whether each image succeeds at every (IoU, angle) threshold.
+
+    ``preds`` / ``targets``: per image ``Tensor[K_i, 5]`` / ``Tensor[M_i, 5]`` grasp rows (preds
+    best first); thresholds as in ``grasp_accuracy`` (strict; angles in degrees).
+    """
+    _check_lists(preds, targets)
+    iou_thr = _thresholds(iou_thresholds, "iou_thresholds", 0.0, 1.0)
+    ang_thr = torch.deg2rad(_thresholds(angle_thresholds_deg, "angle_thresholds", 0.0, 180.0))
+    return _image_success(preds, targets, iou_thr, ang_thr, _check_top_k(top_k))
+
+
 def _grasp_accuracy_update(
     preds: Sequence[Tensor],
     targets: Sequence[Tensor],
@@ -368,8 +387,8 @@ def _grasp_accuracy_compute(correct: Tensor, total: Tensor) -> Tensor:
 def grasp_accuracy(
     preds: Sequence[Tensor],
     targets: Sequence[Tensor],
-    iou_threshold: float = 0.25,
-    angle_threshold: float = 30.0,
+    iou_threshold: float = IOU_THRESHOLD,
+    angle_threshold: float = ANGLE_THRESHOLD,
     top_k: int = 1,
 ) -> Tensor:
     """Fraction of images whose top-``top_k`` predictions hit a target (angle in degrees).
@@ -385,8 +404,8 @@ def grasp_accuracy(
 def per_image_match(
     preds: Sequence[Tensor],
     targets: Sequence[Tensor],
-    iou_threshold: float = 0.25,
-    angle_threshold: float = 30.0,
+    iou_threshold: float = IOU_THRESHOLD,
+    angle_threshold: float = ANGLE_THRESHOLD,
     top_k: int = 1,
 ) -> list[dict]:
     """Per-image details for CSVs, one dict per image:
