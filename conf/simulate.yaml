@@ -11,9 +11,7 @@
 defaults:
   - _self_
   - sim: default
-  # The lowlight group's files say `# @package data.lowlight`; here the node lives at the top
-  # level (`lowlight.gamma=1.8`), the address every entry point is moving to.
-  - lowlight@lowlight: g1.5
+  - lowlight: g1.5          # the top-level lowlight node: lowlight=g1.8, lowlight.gamma=1.2
   - paths: default
   - hydra: default
   - experiment: null

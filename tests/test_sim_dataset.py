@@ -9,6 +9,7 @@ import math
 import numpy as np
 import pytest
 
+from conftest import TINY, compose_config
 from vergnet.data.datamodule import GraspDataModule
 from vergnet.data.jacquard import discover_jacquard_report, load_jacquard
 from vergnet.sim.dataset import MANIFEST, ensure_sim_dataset
@@ -114,3 +115,23 @@ def test_same_files_whatever_the_workers(dataset, tmp_path):
     two = ensure_sim_dataset(tmp_path, workers=2, **PARAMS)
     assert two.name == dataset.name
     assert _digest(two) == _digest(dataset)
+
+
+def test_experiment_robot_sim_train_generates_and_trains(tmp_path, data_dir):
+    """data=sim end to end: the DataModule's generator call makes the dataset, training runs."""
+    from vergnet.training import train
+
+    cfg = compose_config(
+        "train",
+        [*TINY, "experiment=robot_sim_train", "model=grconvnet", "data.synthetic.num_images=6",
+         "data.synthetic.num_objects=6", "data.synthetic.candidates=2", "data.split.mode=object",
+         "data.split.train_fraction=0.5", "data.split.val_fraction=0.34", "evaluate=false"],
+        tmp_path,
+        tmp_path / "data",
+    )  # fmt: skip
+    assert cfg.data.synthetic.generator == "sim" and cfg.data.depth_source == "stereo"
+    metrics = train(cfg)
+    assert metrics["train/loss"] > 0
+    made = list((tmp_path / "data" / "sim").glob("sim-*/manifest.json"))
+    assert len(made) == 1
+    assert json.loads(made[0].read_text())["params"]["image_size"] == [120, 160]

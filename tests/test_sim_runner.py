@@ -113,6 +113,8 @@ def test_clutter_protocol_reports_clearance(tmp_path, data_dir):
     assert clutter["grasp_attempts"] == summary["num_trials"] >= 1
     records = read_results(tmp_path / "results.jsonl")
     assert [r["attempt"] for r in records] == list(range(len(records)))
+    assert [r["trial_key"] for r in records] == [f"clutter/0/{i}" for i in range(len(records))]
+    assert {r["scene_key"] for r in records} == {"clutter/0"}
     assert [r["pairable"] for r in records] == [True] + [False] * (len(records) - 1)
     assert clutter["removed"] == clutter["grasp_successes"]
     assert clutter["cleared"] == int(clutter["removed"] == 3)

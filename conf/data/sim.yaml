@@ -11,8 +11,10 @@ defaults:
 format: jacquard
 root: ${paths.data_dir}/sim
 synthetic:
-  generator: sim
-  num_images: 300           # scenes, one image each (scale=cpu / smoke set this too)
+  generator: sim            # vergnet/data/sources.py -> vergnet.sim.dataset:ensure_sim_dataset
+  num_images: ${synthetic_images}   # scenes, one image each (the scale preset's size: cpu 300)
+  test_images: 0            # keep 0: a generated test set would come from the same (train) split;
+                            # the robot experiment (src/simulate.py, test objects) is the test
   seed: 0
   objects: train            # the object-wise split: test objects are the robot experiment's
   num_objects: null         # default: num_images / 3 objects, ~3 views each

@@ -9,8 +9,6 @@ defaults:
   - override /data: sim
 
 experiment_name: robot_sim_train
-data:
-  root: ${paths.data_dir}/sim        # scale=cpu points data.root at synthetic/: back to sim/
 hydra:
   sweeper:
     params:

@@ -253,7 +253,7 @@ def run_simulation(run: Run) -> dict:
             run.out_dir / RUN_FILE,
             json.dumps({"fingerprint": fingerprint, "header": header}, indent=1) + "\n",
         )
-    finished = {r["trial_key"] for r in records}
+    finished = {r["scene_key"] for r in records}
     todo = [job for job in jobs if job.key not in finished]
     log.info(
         f"simulate: {len(jobs)} {run.protocol.scene} jobs ({len(jobs) - len(todo)} done before) on {len(objects)} "
@@ -270,8 +270,8 @@ def run_simulation(run: Run) -> dict:
             for record in job_records:
                 # Wall times vary from run to run: they go to their own file, so that
                 # results.jsonl is the same bit for bit for a seed, whatever the workers.
-                timing = {"trial_key": record["trial_key"], "attempt": record["attempt"],
-                          "time_s": record.pop("time_s")}  # fmt: skip
+                timing = {"trial_key": record["trial_key"], "scene_key": record["scene_key"],
+                          "attempt": record["attempt"], "time_s": record.pop("time_s")}  # fmt: skip
                 out.write(json.dumps(record, sort_keys=True) + "\n")
                 times.write(json.dumps(timing, sort_keys=True) + "\n")
                 records.append(record)
@@ -316,10 +316,10 @@ def _resume_state(out_dir: Path, fingerprint: str) -> tuple[list[dict], list[dic
     count: dict[str, int] = {}
     expected: dict[str, int] = {}  # records a job writes: 1, or a clutter scene's attempts
     for r in records:
-        count[r["trial_key"]] = count.get(r["trial_key"], 0) + 1
-        expected[r["trial_key"]] = (r.get("clutter") or {}).get("attempts", 1)
+        count[r["scene_key"]] = count.get(r["scene_key"], 0) + 1
+        expected[r["scene_key"]] = (r.get("clutter") or {}).get("attempts", 1)
     complete = {key for key, n in count.items() if n == expected[key]}
-    records = [r for r in records if r["trial_key"] in complete]
+    records = [r for r in records if r["scene_key"] in complete]
     timings_path = out_dir / TIMINGS_FILE
     lines = timings_path.read_text().splitlines() if timings_path.is_file() else []
     timings = []
@@ -328,7 +328,7 @@ def _resume_state(out_dir: Path, fingerprint: str) -> tuple[list[dict], list[dic
             timing = json.loads(line)
         except json.JSONDecodeError:
             continue  # cut off mid-write
-        if timing["trial_key"] in complete:
+        if timing["scene_key"] in complete:
             timings.append(timing)
     atomic_write_text(results, "".join(json.dumps(r, sort_keys=True) + "\n" for r in records))
     atomic_write_text(timings_path, "".join(json.dumps(t, sort_keys=True) + "\n" for t in timings))

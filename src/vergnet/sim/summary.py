@@ -73,7 +73,7 @@ def summarize(records: list[dict], header: dict, timings: list[dict]) -> dict:
     if header["scene"] == "clutter":
         scenes = {}
         for r in records:
-            scenes[r["trial_key"]] = bool(r["clutter"]["cleared"])
+            scenes[r["scene_key"]] = bool(r["clutter"]["cleared"])
         cleared = sum(scenes.values())
         low, high = wilson_interval(cleared, len(scenes))
         clutter = {

@@ -11,8 +11,9 @@ run on the same seed see the same scenes, and their single-object trials (and th
 of each clutter scene, ``pairable: true``) can be compared pair by pair (exact McNemar test). Later
 clutter attempts depend on what the model did before and are not pairable.
 
-Records (one JSON object per line of results.jsonl) carry: ``trial_key`` ("<object id>/<index>"
-or "clutter/<index>"), ``attempt``, ``pairable``, ``seed``, ``scene``, ``object_id`` (the object
+Records (one JSON object per line of results.jsonl) carry: ``trial_key`` ("<object id>/<index>",
+or "clutter/<scene>/<attempt>": unique per line), ``scene_key`` (the job's key: "<object
+id>/<index>" or "clutter/<scene>"), ``attempt``, ``pairable``, ``seed``, ``scene``, ``object_id`` (the object
 under the grasp centre, or the single scene's object), ``objects`` (the scene's), ``grasp_px``
 (x, y, angle, opening, jaw, quality in frame pixels, or null), ``grasp_world`` (TCP, yaw, opening
 in metres, or null), ``success``, ``outcome`` ("success" or the failure reason), ``failure``
@@ -162,7 +163,8 @@ class TrialEngine:
         )
         target = self._target(frame, row) if row is not None else None
         record = {
-            "trial_key": job.key,
+            "trial_key": job.key if job.kind == "single" else f"{job.key}/{attempt}",
+            "scene_key": job.key,
             "attempt": attempt,
             "pairable": attempt == 0,
             "seed": self.seed,
