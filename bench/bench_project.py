@@ -121,7 +121,6 @@ def default_checkpoint(args, output_dir: Path) -> Path:
         "trainer.enable_model_summary=false",
         "++trainer.enable_progress_bar=false",
         "test=false",
-        "evaluate=false",
         "logger=none",
         "~callbacks.progress_bar",
         "~callbacks.lr_monitor",

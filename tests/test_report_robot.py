@@ -38,6 +38,7 @@ def fake_sim(
     complete: bool = True,
     failures: dict | None = None,
     clutter: dict | None = None,
+    settings: dict | None = None,
 ) -> Path:
     """A simulated run folder with summary.json (schema 1) and results.jsonl."""
     run = root / name
@@ -74,7 +75,7 @@ def fake_sim(
         "failures": failures,
         "clutter": clutter,
         "time_per_trial_s": {"render": 0.07, "network": 0.02, "physics": 0.5, "total": 0.6},
-        "settings": {"friction": 1.0, "gripper": "wsg50"},
+        "settings": settings or {"physics": {"friction": 1.0}, "gripper": "wsg50"},
         "seed": seed,
         "results_file": "results.jsonl",
     }
@@ -132,10 +133,25 @@ def test_robot_table_beside_the_paper(tmp_path):
     assert rows[1][4:] == [wilson_text(14, 20), wilson_text(14, 20), "87.4"]
     assert rows[2][4:] == [wilson_text(18, 20), wilson_text(18, 20), "94.6"]
     assert "single object scenes, test objects, 4 objects × 5 trials" in table.caption
-    assert (
-        "friction=1.0" in table.caption and "94.6 % of 200 is not a whole count" in table.notes[0]
-    )
+    assert "the same simulation settings for every run" in table.caption
+    assert "94.6 % of 200 is not a whole count" in table.notes[0]
     assert table.notes[1].startswith("Time per trial (s")
+
+
+def test_runs_of_other_settings_get_their_own_table_named_by_what_differs(tmp_path):
+    """Protocol counts and how the light was made never split a table; a physics setting does,
+    and the titles name that setting alone."""
+    fake_sim(tmp_path, "a", dict.fromkeys(KEYS, True))
+    other = {"physics": {"friction": 0.5}, "gripper": "wsg50", "protocol": {"workers": 1}}
+    fake_sim(tmp_path, "b", dict.fromkeys(KEYS, True), settings=other)
+    fake_sim(tmp_path, "c", dict.fromkeys(KEYS, True), how="dim_scene",
+             settings={"physics": {"friction": 1.0}, "gripper": "wsg50", "protocol": {"x": 2}})  # fmt: skip
+    tables = table_robot(collect_sim([tmp_path]))
+    assert [t.title.split("(")[-1] for t in tables] == [
+        "simulation settings physics.friction=0.5)",
+        "simulation settings physics.friction=1.0)",
+    ]
+    assert len(table_rows(to_markdown(tables[1]))[0]) == 4 + 2 + 1  # both conditions, one table
 
 
 def test_clutter_table_has_clearance(tmp_path):
@@ -162,7 +178,11 @@ def test_paired_mcnemar_on_trial_keys(tmp_path):
     _pair(tmp_path)
     (table,) = table_robot_paired(collect_sim([tmp_path]))
     (row,) = table_rows(to_markdown(table))[1:]
-    assert row[:3] == ["g=1.5 (image model)", "GR-ConvNet RGB-D", "VERGNet RGB-D +B_FE"]
+    assert row[:3] == [
+        "g=1.5 (image model)",
+        "GR-ConvNet RGB-D (synthetic (Cornell format))",
+        "VERGNet RGB-D +B_FE (synthetic (Cornell format))",
+    ]
     assert row[3:7] == ["0", "20", "1", "5"]  # seed, n, only A right, only B right
     assert row[7].startswith("+20.0 [")  # (18 - 14) / 20
     assert float(row[8]) == pytest.approx(binomtest(1, 6).pvalue, rel=1e-2)
@@ -243,3 +263,19 @@ def test_success_plot_scale_and_error_bars(tmp_path):
     for (lo, hi), k in zip(spans, (14, 18)):  # GR-ConvNet, then VERGNet
         ci = binomtest(k, 20).proportion_ci(method="wilson")
         assert (lo, hi) == pytest.approx((100 * ci.low, 100 * ci.high), abs=1e-6)
+
+
+@pytest.mark.parametrize(
+    "summary, label",
+    [
+        ({"trained_on": {"format": "jacquard", "source": "sim"}}, "simulated (Jacquard format)"),
+        ({"trained_on": {"format": "cornell", "synthetic": {"num_images": 3}}},
+         "synthetic (Cornell format)"),
+        ({"trained_on": {"format": "cornell", "synthetic": None}}, "Cornell"),
+        ({"trained_on": None, "checkpoint": None}, "no training"),
+    ],
+)  # fmt: skip
+def test_trained_on_labels(summary, label):
+    from vergnet.report.robot_collect import trained_on_label
+
+    assert trained_on_label(summary) == label

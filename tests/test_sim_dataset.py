@@ -125,7 +125,7 @@ def test_experiment_robot_sim_train_generates_and_trains(tmp_path, data_dir):
         "train",
         [*TINY, "experiment=robot_sim_train", "model=grconvnet", "data.synthetic.num_images=6",
          "data.synthetic.num_objects=6", "data.synthetic.candidates=2", "data.split.mode=object",
-         "data.split.train_fraction=0.5", "data.split.val_fraction=0.34", "evaluate=false"],
+         "data.split.train_fraction=0.5", "data.split.val_fraction=0.34", "test=false"],
         tmp_path,
         tmp_path / "data",
     )  # fmt: skip

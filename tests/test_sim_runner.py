@@ -205,3 +205,14 @@ def test_configs_compose(tmp_path, data_dir):
         assert train_cfg.data.root.endswith("/sim")
     ft = compose_config("train", ["experiment=finetune_sim"], tmp_path, data_dir)
     assert ft.data.synthetic.num_images == 111 and ft.data.synthetic.objects == "test"
+
+
+def test_training_source_names_a_simulated_set(tmp_path):
+    """Made by data=sim (generator sim) or by hand (its manifest): "sim"; else synthetic | folder."""
+    from vergnet.sim.runner import _training_source
+
+    (tmp_path / "manifest.json").write_text(json.dumps({"generator": "vergnet.sim.dataset"}))
+    assert _training_source({"root": str(tmp_path), "synthetic": None}) == "sim"
+    assert _training_source({"root": "/nowhere", "synthetic": {"generator": "sim"}}) == "sim"
+    assert _training_source({"root": "/nowhere", "synthetic": {"num_images": 3}}) == "synthetic"
+    assert _training_source({"root": "/nowhere", "synthetic": None}) == "folder"

@@ -30,11 +30,30 @@ PAPER_COLUMN = "published (paper, real robot)"
 
 
 def _groups(sims: list[SimRun]) -> list[tuple[tuple, list[SimRun]]]:
+    """Runs by (scene, objects, settings text); the text names only the settings (flattened
+    ``a.b`` keys) that differ between groups, or is "" when every run agrees."""
     groups: dict[tuple, list[SimRun]] = {}
     for s in sims:
         groups.setdefault(s.group(), []).append(s)
+    flat = {g[2]: _flatten(json.loads(g[2])) for g in groups}
+    keys = sorted({k for f in flat.values() for k in f})
+    varying = [k for k in keys if len({json.dumps(f.get(k)) for f in flat.values()}) > 1]
+    named = {}
+    for g, rs in groups.items():
+        f = flat[g[2]]
+        named[(g[0], g[1], ", ".join(f"{k}={json.dumps(f.get(k))}" for k in varying))] = rs
     order = {"single": 0, "clutter": 1}
-    return sorted(groups.items(), key=lambda kv: (order.get(kv[0][0], 2), kv[0][1], kv[0][2]))
+    return sorted(named.items(), key=lambda kv: (order.get(kv[0][0], 2), kv[0][1], kv[0][2]))
+
+
+def _flatten(d: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict) and v:
+            out.update(_flatten(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
 
 
 def _row_labels(v: tuple) -> list[str]:
@@ -42,26 +61,31 @@ def _row_labels(v: tuple) -> list[str]:
 
 
 def _row_name(v: tuple) -> str:
-    return " ".join(variant_labels(v[:3])[:2]) + (" +B_FE" if v[2] else "")
+    """ "VERGNet RGB-D +B_FE (trained on ...)": the training data tells apart checkpoints of one
+    architecture (e.g. the simulated set against the 2-D synthetic set)."""
+    return " ".join(variant_labels(v[:3])[:2]) + (" +B_FE" if v[2] else "") + f" ({v[3]})"
 
 
 def _is_paper_row(v: tuple) -> bool:
     return v[0] in PAPER_ROBOT and v[1] == "rgbd"
 
 
-def _settings_text(settings_json: str) -> str:
-    settings = json.loads(settings_json)
-    if not settings:
-        return "settings not recorded"
-    return "settings " + ", ".join(f"{k}={json.dumps(v)}" for k, v in sorted(settings.items()))
+def _settings_text(varying: str) -> str:
+    if not varying:
+        return "the same simulation settings for every run (summary.json: settings)"
+    return f"simulation settings {varying}"
 
 
 def _caption(group: tuple, rs: list[SimRun], note: str | None) -> str:
     scene, objects, settings = group
-    counts = sorted(
-        {(s.summary.get("num_objects"), s.summary.get("trials_per_object")) for s in rs}
-    )
-    sizes = "; ".join(f"{o} objects × {t} trials" for o, t in counts if o is not None)
+    if scene == "clutter":
+        scenes = sorted({(s.summary.get("clutter") or {}).get("scenes") for s in rs} - {None})
+        sizes = "; ".join(f"{n} scenes" for n in scenes)
+    else:
+        counts = sorted(
+            {(s.summary.get("num_objects"), s.summary.get("trials_per_object")) for s in rs}
+        )
+        sizes = "; ".join(f"{o} objects × {t} trials" for o, t in counts if o is not None)
     parts = [
         f"Source: simulation (pybullet), {SCENE_LABELS.get(scene, scene)} scenes, {objects} objects",
         sizes or "object / trial counts not recorded",

@@ -86,12 +86,27 @@ class SimRun:
         return (condition_key_of(ll), str(ll.get("how") or "unrecorded"))
 
     def group(self) -> tuple:
-        """(scene, objects, settings): the trials that may share a table."""
+        """(scene, objects, settings): the trials that may share a table. The settings are the
+        simulation's (camera, gripper, physics, world, motion, ...) without what a table shows
+        anyway: the protocol's counts and how the low light was made (a column)."""
         s = self.summary
-        return (s["scene"], s["objects"], json.dumps(s.get("settings") or {}, sort_keys=True))
+        return (s["scene"], s["objects"], json.dumps(comparable_settings(s), sort_keys=True))
+
+
+def comparable_settings(summary: dict) -> dict:
+    """``summary["settings"]`` less ``protocol`` (object and trial counts, workers) and
+    ``lighting.how`` (the condition column): runs that agree on the rest may share a table."""
+    settings = {k: v for k, v in (summary.get("settings") or {}).items() if k != "protocol"}
+    if isinstance(settings.get("lighting"), dict):
+        settings["lighting"] = {k: v for k, v in settings["lighting"].items() if k != "how"}
+    return settings
 
 
 def trained_on_label(summary: dict) -> str:
+    """ "simulated (Jacquard format)", "synthetic (Cornell format)", "Cornell"; "no training"
+    for a network-free detector (detector=depth_blob records ``trained_on: null``)."""
+    if summary.get("trained_on") is None and summary.get("checkpoint") is None:
+        return "no training"
     t = summary.get("trained_on") or {}
     if not isinstance(t, dict) or "format" not in t:
         return str(t.get("name", "unrecorded")) if isinstance(t, dict) else str(t)
