@@ -11,7 +11,7 @@ and its ONNX export (``vergnet.export.export_checkpoint``); the frame is a synth
   file cache is warm after the first run: the "first" entry is the coldest.
 - Latency: ms per ``detect`` (one frame, top-1), each round once idle and once with
   ``--load-procs`` busy processes running beside it (paused with SIGSTOP in the idle half, so
-  both halves see the same background), for the default thread count (``vergnet.threads``) and,
+  both halves see the same background), for the default thread count (``vergnet.inference.threads``) and,
   for torch, "all cores" (PyTorch's own default) to show what oversubscription costs.
 """
 
@@ -31,7 +31,7 @@ import torch
 from bench_project import datamodule, default_checkpoint
 from bench_timing import REPO, cpu_load, load_average, summarize
 
-from vergnet.threads import available_cores, default_threads
+from vergnet.inference.threads import available_cores, default_threads
 
 COLD_SCRIPT = """
 import json, sys, time

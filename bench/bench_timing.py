@@ -22,7 +22,7 @@ from pathlib import Path
 
 import torch
 
-from vergnet.threads import available_cores
+from vergnet.inference.threads import available_cores
 
 REPO = Path(__file__).resolve().parents[1]
 

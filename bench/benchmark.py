@@ -55,7 +55,7 @@ from bench_sections import (  # noqa: E402
 from bench_timing import REPO, interleaved, load_average, machine_info, summarize  # noqa: E402
 
 from vergnet.checkpoint import resolve_device  # noqa: E402
-from vergnet.threads import available_cores  # noqa: E402
+from vergnet.inference.threads import available_cores  # noqa: E402
 
 SECTIONS = ("complexity", "inference", "train", "loading", "robot")
 __all__ = ["INFER", "TRAIN", "count_macs", "interleaved", "lookup", "main", "parse_args"]

@@ -2,7 +2,7 @@
 # `... input_dir=<folder of Cornell / Jacquard files> format=cornell|jacquard`: per image <id>.json
 # (grasps in the frame's pixels, image size, crop, settings) and <id>.png (grasps over the RGB next
 # to the quality map) in the run directory, plus summary.json. Preprocessing is the checkpoint's own
-# (modality, input size, crop size: exactly as evaluation); see src/vergnet/inference.py.
+# (modality, input size, crop size: exactly as evaluation); see src/vergnet/inference/detector.py.
 defaults:
   - _self_
   - paths: default

@@ -20,8 +20,8 @@ from vergnet.data.cornell import discover_cornell, load_cornell
 from vergnet.data.datamodule import GraspDataModule
 from vergnet.data.depth import inpaint_depth
 from vergnet.data.preprocess import crop_matrix, prepare_frame
-from vergnet.detections import transform_rows
 from vergnet.inference import Detections, GraspDetector
+from vergnet.inference.detections import transform_rows
 from vergnet.prediction import predict
 from vergnet.training import train
 

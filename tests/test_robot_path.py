@@ -20,17 +20,16 @@ from hypothesis import strategies as st
 from torch import nn
 
 from conftest import ROOT
-from vergnet import frames
 from vergnet.checkpoint import build_network
 from vergnet.data import preprocess
 from vergnet.data.depth import inpaint_depth
 from vergnet.decode_config import DecodeConfig
 from vergnet.grasp_maps import decode_grasp_maps
-from vergnet.inference import GraspDetector
+from vergnet.inference import GraspDetector, frames
+from vergnet.inference.threads import configure_threads, default_threads, resolve_threads
 from vergnet.models.alexnet import decode_regression
 from vergnet.numpy_decode import decode_grasp_maps as np_decode
 from vergnet.numpy_decode import decode_regression as np_decode_regression
-from vergnet.threads import configure_threads, default_threads, resolve_threads
 
 SRC = ROOT / "src"
 # Tolerances between the two backends, frame px / rad: centres come from the same integer peak
@@ -261,7 +260,7 @@ print(json.dumps({{"rows": det.detect(rgb, depth, top_k=4).as_array().tolist(),
     assert got.shape == (4, 5)
     np.testing.assert_allclose(got[:, :2], want.as_array()[:, :2], atol=TOL["xy"])
     np.testing.assert_allclose(got[:, 2:], want.as_array()[:, 2:], atol=TOL["length"])
-    assert "vergnet.torch_backend" not in result["vergnet"]
+    assert "vergnet.inference.torch_backend" not in result["vergnet"]
 
 
 def test_onnx_file_errors_name_the_file(exported, tmp_path):
@@ -403,14 +402,17 @@ def test_detector_sets_and_keeps_its_threads():
 # --- what the robot path imports -----------------------------------------------------------------
 
 ROBOT_PATH = [
-    "vergnet.inference", "vergnet.frames", "vergnet.detections", "vergnet.numpy_decode",
-    "vergnet.onnx_backend", "vergnet.torch_backend", "vergnet.threads", "vergnet.decode_config",
+    "vergnet.inference", "vergnet.inference.detector", "vergnet.inference.frames",
+    "vergnet.inference.detections", "vergnet.inference.onnx_backend",
+    "vergnet.inference.torch_backend", "vergnet.inference.threads",
+    "vergnet.numpy_decode", "vergnet.decode_config",
     "vergnet.checkpoint", "vergnet.heads", "vergnet.grasp_maps", "vergnet.grasp",
     "vergnet.models", "vergnet.models.vergnet", "vergnet.models.grconvnet",
     "vergnet.models.grconvnet2", "vergnet.models.ggcnn2", "vergnet.models.alexnet",
 ]  # fmt: skip
-TORCH_FREE = ["vergnet.inference", "vergnet.frames", "vergnet.detections", "vergnet.numpy_decode",
-              "vergnet.onnx_backend", "vergnet.threads", "vergnet.decode_config"]  # fmt: skip
+TORCH_FREE = ["vergnet.inference", "vergnet.inference.detector", "vergnet.inference.frames",
+              "vergnet.inference.detections", "vergnet.inference.onnx_backend",
+              "vergnet.inference.threads", "vergnet.numpy_decode", "vergnet.decode_config"]  # fmt: skip
 FORBIDDEN_PROJECT = ("vergnet.training", "vergnet.evaluation", "vergnet.callbacks",
                      "vergnet.report", "vergnet.viz", "vergnet.module", "vergnet.configs",
                      "vergnet.config", "vergnet.metrics", "vergnet.prediction", "vergnet.export",
@@ -479,4 +481,4 @@ print(json.dumps(sorted(m for m in sys.modules)))
     roots = {m.split(".")[0] for m in loaded}
     assert not roots & set(FORBIDDEN_PACKAGES), roots & set(FORBIDDEN_PACKAGES)
     assert not [m for m in loaded if m.startswith(FORBIDDEN_PROJECT)]
-    assert "torch" in roots and "vergnet.torch_backend" in loaded
+    assert "torch" in roots and "vergnet.inference.torch_backend" in loaded

@@ -17,7 +17,7 @@ formula, warp flags), the normalisation, the output names and shapes, and how ma
 (``opening_scale``, the decode configuration). Both are checked against eager PyTorch after export
 (``verify``: max absolute difference at batch 1 and 3), and the result goes into the sidecar.
 
-``GraspDetector.from_checkpoint("<file>.onnx")`` (``backend="onnx"``, ``vergnet.onnx_backend``)
+``GraspDetector.from_checkpoint("<file>.onnx")`` (``backend="onnx"``, ``vergnet.inference.onnx_backend``)
 runs an ONNX export with its sidecar on onnxruntime, without torch, and gives the torch backend's
 grasps.
 """
@@ -193,7 +193,7 @@ def _preprocessing(settings: dict, channels: list[str]) -> dict:
         "valid_pixels": "input pixels whose frame position (inverse of M) lies in [0, W - 1] x "
         "[0, H - 1]; peaks are picked only there, so every grasp centre lies in the frame",
         "frame_checks": "refused: a side under 16 px or under half of crop_size, a crop centre "
-        "outside the frame, NaN / inf depth, multi-channel depth (vergnet.frames)",
+        "outside the frame, NaN / inf depth, multi-channel depth (vergnet.inference.frames)",
     }
 
 

@@ -13,7 +13,7 @@ the kind themselves.
   ``{"grasp": Tensor[B, 6]}``; trained against one ground-truth rectangle per image (a random
   one in training, as the paper did; the first in evaluation); decoded to one grasp, score 1.
 
-Only torch is imported here: the robot path's torch backend (``vergnet.torch_backend``) uses this
+Only torch is imported here: the robot path's torch backend (``vergnet.inference.torch_backend``) uses this
 module; the ONNX backend decodes with ``vergnet.numpy_decode``, the same steps in numpy.
 """
 

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from vergnet.decode_config import OPENING_SCALE, DecodeConfig, kernel_radius
-from vergnet.detections import wrap_angle
+from vergnet.inference.detections import wrap_angle
 
 MAP_KEYS = ("quality", "cos", "sin", "opening")
 _PAD = {"reflect": "reflect", "nearest": "edge"}  # np.pad's names for DecodeConfig.blur_edge

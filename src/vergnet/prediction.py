@@ -15,8 +15,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from vergnet.frames import invert_affine
 from vergnet.inference import Detections, GraspDetector
+from vergnet.inference.frames import invert_affine
 
 log = logging.getLogger(__name__)
 

@@ -4,7 +4,7 @@
 ``GraspDetector``, runs the network's grasp path under ``torch.inference_mode`` (the enhancement
 head only when asked), and decodes with the network's head (``vergnet.heads``), peaks restricted
 to the input pixels that lie in the frame. Results come back as numpy, so the detector treats
-both backends alike (``vergnet.onnx_backend`` is the other).
+both backends alike (``vergnet.inference.onnx_backend`` is the other).
 """
 
 from __future__ import annotations
@@ -16,13 +16,13 @@ from torch import nn
 from vergnet.checkpoint import resolve_device
 from vergnet.decode_config import DecodeConfig
 from vergnet.heads import has_enhancement, head_of
-from vergnet.threads import configure_threads
+from vergnet.inference.threads import configure_threads
 
 
 class TorchBackend:
     """``module``: a GraspModule or a bare grasp network (``forward(x, rgb_dark=None) -> dict``);
     ``device``: where it runs (None keeps the module's); ``num_threads``: torch's intra-op threads
-    (``vergnet.threads``), set now and again at each call if something changed them."""
+    (``vergnet.inference.threads``), set now and again at each call if something changed them."""
 
     name = "torch"
     is_backend = True

@@ -4,7 +4,7 @@
 ``<stem>.onnx.json`` (``vergnet.export``); the sidecar holds what the detector needs: modality,
 input and crop size, crop mode, head, input / output names and the decode settings.
 ``OnnxBackend`` runs the file with onnxruntime and decodes with ``vergnet.numpy_decode``; the
-preprocessing is the detector's own (``vergnet.frames``, numpy and OpenCV). A process using it
+preprocessing is the detector's own (``vergnet.inference.frames``, numpy and OpenCV). A process using it
 never imports torch (tests/test_robot_path.py runs one with ``sys.modules["torch"] = None``).
 
 The export holds the grasp path only: ``return_enhanced`` needs the torch backend.
@@ -18,8 +18,8 @@ from pathlib import Path
 import numpy as np
 
 from vergnet.decode_config import DecodeConfig
+from vergnet.inference.threads import configure_threads
 from vergnet.numpy_decode import decode_grasp_maps, decode_regression
-from vergnet.threads import configure_threads
 
 HEAD_OUTPUTS = {"maps": ("quality", "cos", "sin", "opening"), "regression": ("grasp",)}
 
@@ -106,7 +106,7 @@ def _providers(device: str) -> list[str]:
 class OnnxBackend:
     """Runs ``onnx_path`` (with its sidecar) on onnxruntime; see the module docstring.
 
-    ``num_threads``: the session's intra-op threads (``vergnet.threads``: default 1 on <= 2
+    ``num_threads``: the session's intra-op threads (``vergnet.inference.threads``: default 1 on <= 2
     cores, else min(4, cores // 2)); OpenCV's preprocessing gets the same count.
     """
 

@@ -1,6 +1,6 @@
 """Robot inference: camera frames in, ranked grasps in the camera's own pixels out.
 
-``GraspDetector`` crops and normalises each frame exactly as evaluation does (``vergnet.frames``,
+``GraspDetector`` crops and normalises each frame exactly as evaluation does (``vergnet.inference.frames``,
 bit for bit what ``vergnet.data.preprocess`` gives the test set: GUIDE §4, GR-ConvNet's camera
 path differed from its training path), with the checkpoint's own modality, input size and crop
 size; runs the network on a backend; decodes the maps; and maps the grasps back to the frame with
@@ -10,16 +10,16 @@ the inverse crop matrix::
     result = detector.detect(rgb, depth_mm, depth_unit="mm", top_k=3)
     best = result.best  # Grasp(x, y, angle, opening, jaw, quality), frame pixels
 
-Backends: "torch" (the checkpoint, ``vergnet.torch_backend``) or "onnx" (the file
-``src/export.py`` writes and its sidecar, ``vergnet.onnx_backend``: onnxruntime and numpy, the
+Backends: "torch" (the checkpoint, ``vergnet.inference.torch_backend``) or "onnx" (the file
+``src/export.py`` writes and its sidecar, ``vergnet.inference.onnx_backend``: onnxruntime and numpy, the
 process never imports torch). Both give the same grasps. ``num_threads`` sets the intra-op
-threads explicitly (``vergnet.threads``: 1 on machines with <= 2 cores, else min(4, cores // 2)):
+threads explicitly (``vergnet.inference.threads``: 1 on machines with <= 2 cores, else min(4, cores // 2)):
 PyTorch's default, one per core, collapses when other processes share the cores.
 
 Inputs: RGB ``(H, W, 3)`` uint8 (0-255) or float in [0, 1]; depth ``(H, W)`` in metres
 (``depth_unit="m"``, the default), centimetres or millimetres (``"cm"``, ``"mm"``, e.g. a
 RealSense's uint16 frames), or ``"auto"``, which accepts only a median depth that is a 0.1-3 m
-tabletop in exactly one unit (``vergnet.frames``). Depth holes stored as 0 (or negative) are
+tabletop in exactly one unit (``vergnet.inference.frames``). Depth holes stored as 0 (or negative) are
 inpainted as the dataset readers do; NaN / inf pixels are refused (mark them 0 if they are holes).
 
 Frames: the crop window is ``crop_size`` frame pixels as in training (the whole shorter side when
@@ -50,8 +50,8 @@ from pathlib import Path
 import numpy as np
 
 from vergnet.decode_config import DecodeConfig
-from vergnet.detections import Detections, Grasp, transform_rows, warp_to_frame
-from vergnet.frames import (
+from vergnet.inference.detections import Detections, Grasp, transform_rows, warp_to_frame
+from vergnet.inference.frames import (
     LABEL_FREE_CROPS,
     MODALITY_CHANNELS,
     check_center,
@@ -115,7 +115,7 @@ class GraspDetector:
         device: where the network runs ("auto", "cpu", "cuda", ...); None keeps the module's.
         opening_scale: the training data's opening scale; must equal the decoder's.
         info: extra settings recorded by ``settings()`` (e.g. the checkpoint path).
-        num_threads: intra-op threads (None: ``vergnet.threads.default_threads()``).
+        num_threads: intra-op threads (None: ``vergnet.inference.threads.default_threads()``).
 
     ``last_timing``: milliseconds of the last ``detect`` call: "preprocess_ms" (checks, crop,
     normalisation), "network_ms" (grasp path, plus the enhancement head when asked), "decode_ms"
@@ -146,7 +146,7 @@ class GraspDetector:
         if getattr(module, "is_backend", False):
             self.backend = module
         else:
-            from vergnet.torch_backend import TorchBackend
+            from vergnet.inference.torch_backend import TorchBackend
 
             self.backend = TorchBackend(module, device, num_threads)
         self.modality = modality
@@ -212,7 +212,7 @@ class GraspDetector:
         """
         path = Path(path)
         if _backend_name(path, backend) == "onnx":
-            from vergnet.onnx_backend import OnnxBackend, onnx_file_for
+            from vergnet.inference.onnx_backend import OnnxBackend, onnx_file_for
 
             runner = OnnxBackend(onnx_file_for(path), device=device, num_threads=num_threads)
             s = runner.settings
