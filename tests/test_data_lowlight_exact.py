@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from vergnet.data.datamodule import GraspDataModule
-from vergnet.data.lowlight import LowLightConfig
+from vergnet.data.lowlight import LowLightConfig, apply_lowlight
 from vergnet.data.lowlight_copy import MANIFEST_NAME, make_lowlight_copy
 from vergnet.data.synthetic import ensure_synthetic
 
@@ -155,5 +155,5 @@ def test_effective_gamma_of_two_stages_matches_brightness(roots):
     record = make_dm(clean, "cornell", {"mode": "none"}).splits["all"][0]
     x = rgb(record).rgb.astype(np.float32) / 255
     cfg = LowLightConfig(mode="gamma", gamma=1.5, noise_std=0.0)
-    twice = cfg.apply(cfg.apply(x))
+    twice = apply_lowlight(cfg, apply_lowlight(cfg, x))
     np.testing.assert_allclose(twice, x**2.25, atol=1e-5)

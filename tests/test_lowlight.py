@@ -11,6 +11,7 @@ import torch
 from vergnet.data.lowlight import (
     DEFAULT_NOISE_STD,
     LowLightConfig,
+    apply_lowlight,
     darken,
     darken_physical,
     sample_seed,
@@ -254,13 +255,15 @@ def test_from_mapping_accepts_omegaconf_node():
 
 def test_apply_dispatches_on_mode():
     x = ramp()
-    assert LowLightConfig(mode="none").apply(x, seed=1) is x
+    assert apply_lowlight(LowLightConfig(mode="none"), x, seed=1) is x
     t = torch.from_numpy(x).permute(2, 0, 1)
-    assert LowLightConfig(mode="none").apply(t) is t
+    assert apply_lowlight(LowLightConfig(mode="none"), t) is t
     g = LowLightConfig(mode="gamma", gamma=1.8, noise_mean=0.01, noise_std=0.04)
-    np.testing.assert_array_equal(g.apply(x, seed=2), darken(x, 1.8, 0.01, 0.04, seed=2))
+    np.testing.assert_array_equal(apply_lowlight(g, x, seed=2), darken(x, 1.8, 0.01, 0.04, seed=2))
     p = LowLightConfig(mode="physical", light_level=0.3, full_well=500, read_noise=1.0, bits=10)
-    np.testing.assert_array_equal(p.apply(x, seed=2), darken_physical(x, 0.3, 500, 1.0, 10, seed=2))
+    np.testing.assert_array_equal(
+        apply_lowlight(p, x, seed=2), darken_physical(x, 0.3, 500, 1.0, 10, seed=2)
+    )
 
 
 # -----------------------------------------------------------------------------

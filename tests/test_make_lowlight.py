@@ -11,7 +11,7 @@ import tifffile
 
 import cli
 from vergnet.data import lowlight_copy
-from vergnet.data.lowlight import LowLightConfig, darken, sample_seed
+from vergnet.data.lowlight import LowLightConfig, apply_lowlight, darken, sample_seed
 from vergnet.data.lowlight_copy import MANIFEST_NAME, make_lowlight_copy
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -108,7 +108,7 @@ def test_jacquard_only_rgb_is_darkened_not_the_mask(tmp_path):
         obj / "0_abc123_mask.png"
     ).read_bytes()
     rgb = cv2.imread(str(obj / "0_abc123_RGB.png"))[:, :, ::-1].astype(np.float32) / 255
-    want = np.round(cfg.apply(rgb, seed=cfg.seed_for("0_abc123")) * 255).astype(np.uint8)
+    want = np.round(apply_lowlight(cfg, rgb, seed=cfg.seed_for("0_abc123")) * 255).astype(np.uint8)
     got = cv2.imread(str(out / "abc123/0_abc123_RGB.png"))[:, :, ::-1]
     np.testing.assert_array_equal(got, want)
 

@@ -37,7 +37,7 @@ from torch import Tensor
 from torch.utils.data import Dataset
 
 from vergnet.data.checks import load_checked
-from vergnet.data.lowlight import LowLightConfig, darken_to_levels, from_levels
+from vergnet.data.lowlight import LowLightConfig, apply_lowlight, darken_to_levels, from_levels
 from vergnet.data.preprocess import choose_center, crop_matrix, prepare_frame, source_window, warp
 from vergnet.data.sample import DataError, Sample, SampleRecord
 from vergnet.data.samplers import item_seed
@@ -152,7 +152,7 @@ class GraspDataset(Dataset):
         for a float image file, which has nothing to round to). See the module docstring."""
         cfg = self.view.lowlight
         if levels < 2:
-            return cfg.apply(rgb, seed=seed)
+            return apply_lowlight(cfg, rgb, seed=seed)
         return darken_to_levels(rgb, cfg, seed, levels)
 
     def _darken(self, rgb: np.ndarray, seed: int, levels: int) -> np.ndarray:

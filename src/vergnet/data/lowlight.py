@@ -189,6 +189,21 @@ def darken_physical(
     return restore((counts / levels).to(x.device))
 
 
+def apply_lowlight(cfg: LowLightConfig, rgb, seed: int | None = None, generator=None):
+    """Darken rgb as ``cfg`` says (see ``darken`` / ``darken_physical`` for shapes); mode "none"
+    returns rgb itself. For a reproducible test set pass ``seed=cfg.seed_for(sample.id)``;
+    ``generator``: a ``torch.Generator``."""
+    if cfg.mode == "none":
+        return rgb
+    if cfg.mode == "gamma":
+        return darken(rgb, cfg.gamma, cfg.noise_mean, cfg.noise_std, generator, seed)
+    if cfg.mode == "physical":
+        return darken_physical(
+            rgb, cfg.light_level, cfg.full_well, cfg.read_noise, cfg.bits, generator, seed
+        )
+    raise ValueError(f"lowlight.mode must be one of {MODES}, got {cfg.mode!r}")
+
+
 # -----------------------------------------------------------------------------
 # A darkened frame as an image file stores it
 
@@ -197,11 +212,11 @@ def darken_to_levels(rgb: np.ndarray, cfg: LowLightConfig, seed: int, levels: in
     """Darken an (H, W, 3) float32 RGB frame with ``cfg`` and ``seed``, round to ``levels``.
 
     Returns the integer codes (uint8 for ``levels`` <= 255, else uint16) that an image file of that
-    depth stores: ``round(cfg.apply(rgb, seed) * levels)``. The noise is drawn for exactly the
+    depth stores: ``round(apply_lowlight(cfg, rgb, seed) * levels)``. The noise is drawn for exactly the
     pixels given, so the same frame, config and seed give the same codes wherever this runs.
     ``codes / levels`` (float32) is what reading such a file gives back.
     """
-    dark = cfg.apply(rgb, seed=seed)
+    dark = apply_lowlight(cfg, rgb, seed=seed)
     dtype = np.uint8 if levels <= 255 else np.uint16
     return np.round(dark * levels).astype(dtype)
 

@@ -123,21 +123,3 @@ class LowLightConfig:
     def seed_for(self, sample_id: str) -> int:
         """The per-image seed: ``sample_seed(self.seed, sample_id)``."""
         return sample_seed(self.seed, sample_id)
-
-    def apply(self, rgb, seed: int | None = None, generator=None):
-        """Darken rgb (see ``darken`` / ``darken_physical`` for shapes); "none" returns rgb itself.
-
-        For a reproducible test set pass ``seed=self.seed_for(sample.id)``. ``generator``: a
-        ``torch.Generator`` (the image models live in ``vergnet.data.lowlight``, with torch).
-        """
-        if self.mode == "none":
-            return rgb
-        from vergnet.data.lowlight import darken, darken_physical
-
-        if self.mode == "gamma":
-            return darken(rgb, self.gamma, self.noise_mean, self.noise_std, generator, seed)
-        if self.mode == "physical":
-            return darken_physical(
-                rgb, self.light_level, self.full_well, self.read_noise, self.bits, generator, seed
-            )
-        raise ValueError(f"lowlight.mode must be one of {MODES}, got {self.mode!r}")

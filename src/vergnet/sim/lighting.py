@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from vergnet.data.lowlight import LowLightConfig, darken_physical
+from vergnet.data.lowlight import LowLightConfig, apply_lowlight, darken_physical
 from vergnet.sim.camera import Frame
 from vergnet.sim.config import LIGHTING_HOW
 from vergnet.sim.scene import World
@@ -70,4 +70,6 @@ def observe(world: World, lowlight: LowLightConfig, how: str, frame_key: str) ->
     frame = world.camera.render(world.client, world.light)
     if lowlight.mode == "none":
         return frame.rgb.copy(), frame
-    return to_uint8(lowlight.apply(frame.rgb.astype(np.float32) / 255.0, seed=seed)), frame
+    return to_uint8(
+        apply_lowlight(lowlight, frame.rgb.astype(np.float32) / 255.0, seed=seed)
+    ), frame
