@@ -289,3 +289,17 @@ def test_overfit_check_reads_the_grasp_loss(caplog):
         record = caplog.records[-1]
         assert f"grasp loss 2 -> {history[-1]:.4g}" in record.message and "floor" in record.message
         assert (record.levelno == logging.WARNING) == warned
+
+
+def test_resuming_a_finished_run_reports_its_best_validation_score(tiny_train_cfg, tmp_path):
+    """Fit has nothing left to do, so no validation runs: the summary gives the checkpoint's best
+    score, not NaN, and the test still runs on the best checkpoint."""
+    first = train(tiny_train_cfg("test=false"))
+    last = tmp_path / "checkpoints" / "last.ckpt"
+    best = json.loads((tmp_path / "train_summary.json").read_text())["best_checkpoint"]
+    states = torch.load(last, weights_only=False)["callbacks"]
+    selection = next(v for k, v in states.items() if k.startswith("ModelCheckpoint"))
+    assert best and selection["best_model_path"] == best  # last.ckpt knows this epoch's best
+    again = train(tiny_train_cfg(f"ckpt_path={last}"))
+    assert again["val/grasp_acc"] == pytest.approx(first["val/grasp_acc"])
+    assert "test/grasp_acc" in again

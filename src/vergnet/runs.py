@@ -27,6 +27,7 @@ from pathlib import Path
 
 import lightning as L
 from hydra.experimental.callback import Callback as HydraCallback
+from lightning.pytorch.callbacks import Checkpoint, ModelCheckpoint
 from omegaconf import DictConfig, OmegaConf
 
 log = logging.getLogger(__name__)
@@ -89,8 +90,14 @@ class RunDirGuard(HydraCallback):
         self._check(OmegaConf.select(config, "hydra.sweep.dir"), None, config)
 
 
-class LastCheckpoint(L.Callback):
+class LastCheckpoint(Checkpoint):
     """Keep ``<dirpath>/last.ckpt`` = the latest weights (see the module docstring).
+
+    A ``Checkpoint``, so that Lightning runs it after the ``ModelCheckpoint`` that picks the best
+    (Lightning moves checkpoint callbacks to the end of the list, in their order; ``train`` puts
+    this one last): the saved selection state then includes this epoch's score, and a resumed run
+    knows which checkpoint is best (as a plain callback it ran first and saved the state of the
+    epoch before).
 
     Args:
         dirpath: the checkpoint folder. every_n_train_steps: also save every N optimiser steps
@@ -209,3 +216,15 @@ def route_lightning_logs() -> None:
             if type(handler) is logging.StreamHandler:
                 logger.removeHandler(handler)
         logger.propagate = True
+
+
+def model_checkpoint(trainer: L.Trainer) -> ModelCheckpoint | None:
+    """The first ``ModelCheckpoint`` (the one that picks the best), or None; not
+    ``trainer.checkpoint_callback``, which may be a ``LastCheckpoint`` when there is none."""
+    return next((cb for cb in trainer.callbacks if isinstance(cb, ModelCheckpoint)), None)
+
+
+def last_checkpoint_after_selection(callbacks: list) -> list:
+    """``callbacks`` with every ``LastCheckpoint`` moved to the end (stable): it saves after the
+    ModelCheckpoint has scored the epoch."""
+    return sorted(callbacks, key=lambda cb: isinstance(cb, LastCheckpoint))

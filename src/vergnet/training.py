@@ -25,7 +25,12 @@ from vergnet.configs import check_overrides
 from vergnet.evaluation import EvaluationWriter, selection_of, test_model
 from vergnet.io import atomic_write_text
 from vergnet.module import GraspModule
-from vergnet.runs import LastCheckpoint, route_lightning_logs
+from vergnet.runs import (
+    LastCheckpoint,
+    last_checkpoint_after_selection,
+    model_checkpoint,
+    route_lightning_logs,
+)
 
 log = logging.getLogger(__name__)
 
@@ -237,6 +242,7 @@ def train(cfg: DictConfig) -> dict[str, float]:
     datamodule = hydra.utils.instantiate(cfg.data, _convert_="all")  # plain dicts: safe checkpoints
     module = build_module(cfg)
     callbacks = [*instantiate_group(cfg.get("callbacks")), _RunInfo(cfg)]
+    callbacks = last_checkpoint_after_selection(callbacks)
     writer = None
     if cfg.get("test"):
         writer = EvaluationWriter(
@@ -259,13 +265,19 @@ def train(cfg: DictConfig) -> dict[str, float]:
     )
 
     metrics: dict[str, float] = {}
+    selector = model_checkpoint(trainer)
     if cfg.get("train"):
         trainer.fit(module, datamodule=datamodule, ckpt_path=cfg.get("ckpt_path"))
         metrics.update(_to_float(trainer.callback_metrics))
+        if (  # resumed after its last epoch, fit validates nothing: report the best score so far
+            cfg.optimized_metric not in metrics
+            and selector is not None
+            and getattr(selector, "monitor", None) == cfg.optimized_metric
+            and selector.best_model_score is not None
+        ):
+            metrics[cfg.optimized_metric] = float(selector.best_model_score)
 
-    best = (
-        trainer.checkpoint_callback.best_model_path if trainer.checkpoint_callback else ""
-    ) or ""
+    best = (selector.best_model_path if selector else "") or ""
     if writer is not None:
         if not best:
             rank_zero_info(
