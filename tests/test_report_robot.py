@@ -279,3 +279,25 @@ def test_trained_on_labels(summary, label):
     from vergnet.report.robot_collect import trained_on_label
 
     assert trained_on_label(summary) == label
+
+
+def test_clutter_pairs_only_the_first_attempt_of_each_scene(tmp_path):
+    """Later attempts depend on what the model removed before: they are counted, not paired."""
+    for name, model, later in (("v", "vergnet", True), ("g", "grconvnet", False)):
+        run = tmp_path / name
+        run.mkdir()
+        records = []
+        for scene in range(3):
+            records.append({"trial_key": f"clutter/{scene}/0", "pairable": True,
+                            "success": model == "vergnet" or scene == 0})  # fmt: skip
+            records += [
+                {"trial_key": f"clutter/{scene}/{a}", "pairable": False, "success": later}
+                for a in range(1, 3 if model == "vergnet" else 2)
+            ]
+        (run / "results.jsonl").write_text("\n".join(json.dumps(r) for r in records) + "\n")
+        from vergnet.report.robot_collect import read_trials
+
+        trials = read_trials(run / "results.jsonl", expected=len(records))
+        assert sorted(trials) == ["clutter/0/0", "clutter/1/0", "clutter/2/0"]
+    with pytest.raises(ResultError, match="holds 9 trials"):
+        read_trials(tmp_path / "v" / "results.jsonl", expected=3)

@@ -211,6 +211,11 @@ def table_robot_paired(sims: list[SimRun], note: str | None = None) -> list[Tabl
             " on the discordant trials, B − A with Newcombe's 95 % interval; pooled: discordant"
             " counts summed over the simulation seeds (stratified exact McNemar)."
         )
+        if group[0] == "clutter":
+            caption += (
+                " Clutter: n counts the first attempt of each scene (pairable); later attempts"
+                " depend on what the model grasped before and are not paired."
+            )
         title = (
             f"Robot grasping in simulation, paired tests — {SCENE_LABELS.get(group[0], group[0])}, "
             f"{group[1]} objects"

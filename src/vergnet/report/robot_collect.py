@@ -190,10 +190,15 @@ def collect_sim(paths: Iterable[str | Path], skip_bad: bool = False) -> SimColle
 
 
 def read_trials(path: Path, expected: int | None = None) -> dict[str, bool]:
-    """``{trial_key: success}`` from a results.jsonl; ResultError naming the file and line."""
+    """``{trial_key: success}`` of the pairable trials of a results.jsonl (every single-object
+    trial; of a clutter scene only the first attempt, ``pairable: true``: later attempts depend on
+    what the model did before); ResultError naming the file and line. ``expected`` is checked
+    against all trials."""
     if not path.is_file():
         raise ResultError(path, "no such file (per-trial outcomes are needed for paired tests)")
     out: dict[str, bool] = {}
+    keys: set[str] = set()
+    seen = 0
     with open(path, encoding="utf-8") as f:
         for line_no, line in enumerate(f, start=1):
             if not line.strip():
@@ -207,9 +212,12 @@ def read_trials(path: Path, expected: int | None = None) -> dict[str, bool]:
             if not isinstance(rec.get("success"), bool):
                 raise ResultError(path, f"line {line_no}: success must be true or false")
             key = str(rec["trial_key"])
-            if key in out:
+            if key in keys:
                 raise ResultError(path, f"line {line_no}: trial_key {key!r} appears twice")
-            out[key] = rec["success"]
-    if expected is not None and len(out) != expected:
-        raise ResultError(path, f"holds {len(out)} trials, summary.json says num_trials={expected}")
+            keys.add(key)
+            seen += 1
+            if rec.get("pairable", True):
+                out[key] = rec["success"]
+    if expected is not None and seen != expected:
+        raise ResultError(path, f"holds {seen} trials, summary.json says num_trials={expected}")
     return out
