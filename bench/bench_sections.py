@@ -23,6 +23,7 @@ from torch import Tensor, nn
 from torch.utils.flop_counter import FlopCounterMode
 
 from vergnet.data.depth import inpaint_depth, read_depth, read_rgb
+from vergnet.data.lowlight import apply_lowlight
 from vergnet.export import GraspPath
 from vergnet.models import count_parameters
 
@@ -266,7 +267,7 @@ def profile_stages(args, size: int, samples: int) -> dict:
             if record.depth_path is not None:
                 depth = timed("read_depth (TIFF)", read_depth, record.depth_path)
                 timed("inpaint_depth", inpaint_depth, depth)
-            timed("darken full frame (float32)", ds.view.lowlight.apply, rgb, 0)
+            timed("darken full frame (float32)", apply_lowlight, ds.view.lowlight, rgb, 0)
         ds[0]  # warm-up
         getitem = []
         for i in range(n):

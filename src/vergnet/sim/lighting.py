@@ -1,7 +1,7 @@
 """Low light in simulation, two ways (``sim.lighting.how``), both from the ``lowlight`` node.
 
 - ``image_model``: the scene is rendered under its normal light and the ``lowlight`` node is
-  applied to the image (``LowLightConfig.apply``): the paper's model ``I^g + N(mu, sigma)``
+  applied to the image (``vergnet.data.lowlight.apply_lowlight``): the paper's model ``I^g + N(mu, sigma)``
   (mode gamma), the physical sensor model (mode physical) or nothing (mode none).
 - ``dim_scene``: the renderer's ambient, diffuse and specular coefficients are multiplied by
   ``lowlight.light_level`` (the scene itself is dim: shading, shadows and highlights darken
