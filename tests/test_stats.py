@@ -42,7 +42,9 @@ def test_newcombe_paired_interval_matches_published_example():
     assert c.p_value == pytest.approx(binomtest(2, 14, 0.5).pvalue)
 
 
-@pytest.mark.parametrize("k, n", [(0, 0), (0, 5), (3, 10), (7, 10), (12, 40), (50, 100)])
+@pytest.mark.parametrize(
+    "k, n", [(0, 0), (0, 5), (3, 10), (7, 10), (12, 40), (50, 100), (700, 1500), (1000, 2000)]
+)  # 1500, 2000: past a float's 2**1023
 def test_exact_mcnemar_equals_scipy_binomial_test(k, n):
     expected = 1.0 if n == 0 else binomtest(k, n, 0.5).pvalue
     assert binomial_two_sided_p(k, n) == pytest.approx(expected, rel=1e-12)
