@@ -90,6 +90,8 @@ def test_eval_cli_errors_are_one_line(tiny, tmp_path, data_dir):
     done = cli.run("eval.py", f"ckpt_path={ckpt}", "split=foo", f"paths.data_dir={data_dir}",
                    f"hydra.run.dir={tmp_path / 'run'}", "logger=csv", ok=False)  # fmt: skip
     assert done.returncode == 1 and "split='foo'" in done.stderr and "Traceback" not in done.stderr
+    assert (done.stdout + done.stderr).count("split='foo'") == 1  # once on the console ...
+    assert "split='foo'" in (tmp_path / "run" / "eval.log").read_text()  # ... and in the log
 
 
 @pytest.fixture(scope="module")

@@ -89,6 +89,15 @@ def user_errors() -> Iterator[None]:
         if os.environ.get("VERGNET_TRACEBACK") == "1" or not isinstance(cause, _expected()):
             raise
         message = str(cause).strip() or type(cause).__name__
-        log.error(f"{type(cause).__name__}: {message}")
+        _to_log_files(f"{type(cause).__name__}: {message}")
         print(f"error: {message}", file=sys.stderr)
         raise SystemExit(1) from None
+
+
+def _to_log_files(message: str) -> None:
+    """The error into the run's log file (train.log, eval.log, ...) only: the console already
+    gets the one ``error:`` line."""
+    record = log.makeRecord(log.name, logging.ERROR, __file__, 0, message, None, None)
+    for handler in logging.getLogger().handlers:
+        if isinstance(handler, logging.FileHandler):
+            handler.handle(record)
