@@ -125,6 +125,11 @@ def test_clutter_protocol_reports_clearance(tmp_path, data_dir):
     [
         (["ckpt_path=/nonexistent/model.ckpt"], FileNotFoundError, "no such checkpoint file"),
         ([], FileNotFoundError, "ckpt_path is missing"),
+        (
+            ["experiment=robot_sim", "ckpts.vergnet=null"],
+            FileNotFoundError,
+            "ckpts.vergnet is missing",
+        ),
         (["detector=depth_blob", "sim.object_ids=[r1234]"], ValueError, "'r1234' is not a test"),
         (["detector=depth_blob", "sim.object_ids=[r005]"], ValueError, "'r005' is not a test"),
         (["detector=depth_blob", "sim.num_objects=500"], ValueError, "out of range"),

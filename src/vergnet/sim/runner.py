@@ -364,6 +364,16 @@ def run_from_config(cfg) -> Run:
             OmegaConf.to_container(value, resolve=True) if OmegaConf.is_config(value) else value
         )
     protocol, config = split_node(node.get("sim"))
+    model_key = node.get("model_key")
+    if (
+        model_key
+        and not node.get("ckpt_path")
+        and node.get("detector", "checkpoint") != "depth_blob"
+    ):
+        raise FileNotFoundError(  # experiment=robot_sim: ckpt_path is ${ckpts.${model_key}}
+            f"ckpts.{model_key} is missing: pass ckpts.{model_key}=<run>/checkpoints/best.ckpt "
+            f"(experiment={node.get('experiment_name')} runs one checkpoint per model)"
+        )
     lowlight_node = node.get("lowlight")
     if lowlight_node is None:
         raise SimConfigError("lowlight: missing node (compose a preset: lowlight=g1.5)")
