@@ -53,6 +53,9 @@ def test_metrics_json_per_image_and_panels(tmp_path, checkpoint):
     assert saved["model"] == "vergnet" and saved["crop_mode"] == "gt_center"
     assert len(saved["grid"]["accuracy"]) == 3 and len(saved["grid"]["accuracy"][0]) == 3
     assert saved["decode"]["min_distance"] == 5  # the checkpoint's decode (eval.yaml says 20)
+    # the training recipe the checkpoint was made with (the defaults here)
+    assert saved["training"]["loss"]["reduction"] == "sum"
+    assert saved["training"]["exposure_level"] == 0.6
     rows = list(csv.DictReader(open(tmp_path / "per_image.csv")))
     assert len(rows) == saved["num_images"] == 4
     assert sum(int(r["success"]) for r in rows) / len(rows) == pytest.approx(

@@ -33,6 +33,12 @@ _CKPT = itertools.count()
 IOUS, ANGLES = [0.25, 0.3, 0.35], [30.0, 25.0, 20.0]
 
 
+_DEFAULT_TRAINING = {  # the defaults' recipe, as evaluation records it
+    "loss": {"kind": "smooth_l1", "reduction": "sum", "lam": 1.0, "mu": 0.9},
+    "exposure_level": 0.6,
+}
+
+
 def fake_result(
     model: str = "vergnet",
     accuracy: float = 0.9,
@@ -45,6 +51,7 @@ def fake_result(
     ms: float = 10.0,
     min_distance: int = 20,
     checkpoint: str | None = None,
+    training: dict | None = None,
     **lowlight_changes,
 ) -> dict:
     """A metrics.json dict with exactly the keys vergnet.evaluation.evaluate writes."""
@@ -99,6 +106,7 @@ def fake_result(
         "modality": modality,
         "lowlight": lowlight,
         "enhancement_trained": bfe,
+        "training": training or _DEFAULT_TRAINING,
         "data": {
             "format": fmt,
             "synthetic": {"num_images": 300, "seed": 0} if synthetic else None,

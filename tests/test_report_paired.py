@@ -241,3 +241,34 @@ def test_make_report_puts_the_paired_tests_beside_table_iii(tmp_path):
     assert "stratified exact McNemar" in section and "images repeat across seeds" in section
     assert "Power (RGB-D + B_FE vs RGB-D" in section
     assert section.count("n = 40 images per run") >= 2  # Table III and its paired tests
+
+
+def test_a_training_recipe_is_its_own_row_and_is_paired_with_the_default(tmp_path):
+    """B_FE trained with loss.reduction=mean is not merged into the default (sum) B_FE row; it is
+    paired with that row and with the RGB-D baseline. Older files without ``training`` read as
+    the code of their time trained them (mean), overrides on top."""
+    from vergnet.report.keys import recipe_of
+
+    mean = {"loss": {"kind": "smooth_l1", "reduction": "mean", "lam": 1.0, "mu": 0.9},
+            "exposure_level": 0.6}  # fmt: skip
+    ids = [f"img{i:02d}" for i in range(20)]
+    _run(tmp_path, "rgbd", {i: k < 10 for k, i in enumerate(ids)}, seed=1, bfe=False)
+    _run(tmp_path, "bfe", {i: k < 14 for k, i in enumerate(ids)}, seed=1, bfe=True)
+    _run(tmp_path, "bfe_mean", {i: k < 8 for k, i in enumerate(ids)}, seed=1, bfe=True,
+         training=mean)  # fmt: skip
+    runs = collect_metrics([tmp_path])
+    (table,) = table_ablation(runs)
+    labels = sorted(r[0] for r in table_rows(to_markdown(table))[1:])
+    assert labels == ["VERGNet", "VERGNet", "VERGNet (loss mean)"]
+    (tests,) = table_ablation_tests(runs)
+    pairs = {(r[2], r[3]): r[4:8] for r in table_rows(to_markdown(tests))[1:]}
+    assert pairs["RGB-D", "RGB-D + B_FE"] == ["1", "20", "0", "4"]
+    assert pairs["RGB-D + B_FE", "RGB-D + B_FE (loss mean)"] == ["1", "20", "6", "0"]
+
+    class Old:  # a metrics.json written before `training` was recorded
+        training = None
+        overrides = ["experiment=ablation", "enhancement.exposure_level=clean_mean"]
+
+    assert recipe_of(Old()) == "loss mean, E=clean_mean"
+    Old.overrides = ["loss.reduction=sum"]
+    assert recipe_of(Old()) == ""

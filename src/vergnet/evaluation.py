@@ -274,6 +274,10 @@ class EvaluationWriter(L.Callback):
             modality=str(h.get("modality", "")),
             lowlight=dict(lowlight),
             enhancement_trained=bool(module.use_enhancement),
+            training={
+                "loss": module.loss_cfg.to_dict(),
+                "exposure_level": module.exposure_level,
+            },
             data=describe,
             num_parameters=module.num_parameters,
             inference_ms_per_image=timing["median_ms"],

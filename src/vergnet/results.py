@@ -76,6 +76,7 @@ class EvaluationResult:
     modality: str = ""
     lowlight: dict = field(default_factory=dict)
     enhancement_trained: bool = False
+    training: dict = field(default_factory=dict)  # loss (kind, reduction, λ, μ), exposure_level
     data: dict = field(default_factory=dict)
     num_parameters: int = 0
     inference_ms_per_image: float = float("nan")

@@ -9,20 +9,22 @@ Eq. 10 is torch's smooth-L1 with beta = 1 exactly:
           = |d| - 0.5    otherwise            (both branches give 0.5 at |d| = 1)
 
 Reduction. `reduction="sum"` is the literal Eq. 9: the sum over every pixel of every image in
-the batch. `reduction="mean"` (the default, as GR-ConvNet does) averages over pixels and batch
-instead. The mean is the one to train with: on a 224x224 map Eq. 9's sum runs over N = 50,176
-candidates, which makes the grasp term ~50,000x larger than the enhancement term (whose parts
-are all means over regions, Eq. 11-14), and then the paper's weights lambda = 1, mu = 0.9
-(Eq. 16) could not balance the two.
+the batch. `reduction="mean"` (GR-ConvNet's) averages over pixels and batch instead. Training
+uses the sum by default (``LossConfig.reduction``, the one home of that default): with the mean,
+the enhancement terms (means over regions, Eq. 11-14, weighted up to 1600) outweigh the grasp
+term by two orders of magnitude and shape the shared stem; on the CPU ablation B_FE then cost
+the grasp path 5.4 points, while with the sum it added 3.2 (README "Results so far"). With Adam
+the scale of a lone grasp loss hardly matters, so models without B_FE train alike either way.
+This function's own default stays "mean" (GR-ConvNet's); callers pass the config's.
 """
 
 import torch
 import torch.nn.functional as F
 from torch import Tensor
 
+from vergnet.losses.config import LOSS_KINDS, REDUCTIONS  # noqa: F401  (their one home)
+
 GRASP_MAPS = ("quality", "cos", "sin", "opening")
-LOSS_KINDS = ("smooth_l1", "mse")
-REDUCTIONS = ("mean", "sum")
 
 
 def _elementwise(pred: Tensor, target: Tensor, kind: str, reduction: str) -> Tensor:
@@ -52,8 +54,8 @@ def grasp_loss(
             (other keys, e.g. "enhanced" / "curves", are ignored).
         target: the training maps under the same four keys, each of the same shape as in `pred`.
         kind: "smooth_l1" (Eq. 10, beta = 1; the paper) or "mse" (GG-CNN's choice).
-        reduction: "mean" over pixels and batch (default, GR-ConvNet) or "sum" (literal Eq. 9;
-            see the module docstring for why "mean" is the one to train with).
+        reduction: "mean" over pixels and batch (GR-ConvNet) or "sum" (literal Eq. 9, the
+            training default: see the module docstring).
 
     Returns:
         dict of scalar tensors: one term per map ("quality", "cos", "sin", "opening") and

@@ -30,6 +30,7 @@ from vergnet.report.keys import (
     noise_caption,
     setting_caption,
     setting_key,
+    split_model,
     variant_key,
     variant_labels,
     variant_sort,
@@ -56,6 +57,30 @@ POWER, ALPHA = 0.8, 0.05
 
 def _row_name(modality: str, bfe: bool) -> str:
     return MODALITY_LABELS.get(modality, modality) + (" + B_FE" if bfe else "")
+
+
+def _pair_name(key: tuple, base: str) -> str:
+    """ "RGB-D + B_FE", with the training recipe when it is not the default: "... (loss sum)"."""
+    recipe = split_model(key[0])[1]
+    return _row_name(key[1], key[2]) + (f" ({recipe})" if recipe else "")
+
+
+def _pairs_of(keys: set[tuple]) -> list[tuple[str, tuple, tuple]]:
+    """(base model, A, B) variant keys to compare, both present: the ablation's own pairs within
+    each training recipe, and each non-default recipe's rows against the default recipe's same
+    row and, for B_FE rows, against the default recipe's baseline (RGB-D -> RGB-D + B_FE)."""
+    out = []
+    models = sorted({k[0] for k in keys}, key=lambda m: variant_sort((m, "", 0)))
+    for model in models:
+        base, recipe = split_model(model)
+        for ka, kb in ABLATION_PAIRS:
+            out.append((base, (model, *ka), (model, *kb)))
+        if recipe:
+            for _, modality, bfe in sorted(k for k in keys if k[0] == model):
+                out.append((base, (base, modality, bfe), (model, modality, bfe)))
+                if bfe:
+                    out.append((base, (base, modality, False), (model, modality, bfe)))
+    return [(m, a, b) for m, a, b in out if a in keys and b in keys]
 
 
 def _columns(rs: list[Run]) -> tuple[list[tuple], dict[tuple, str]]:
@@ -227,20 +252,19 @@ def table_ablation_tests(
         rows, csv_rows, notes = [], [], []
         for col in columns:
             in_col = [r for r in rs if (dataset_key(r), condition_key(r)) == col]
-            for model in sorted({r.model for r in in_col}, key=lambda m: variant_sort((m, "", 0))):
-                for ka, kb in ABLATION_PAIRS:
-                    ra = [r for r in in_col if variant_key(r) == (model, *ka)]
-                    rb = [r for r in in_col if variant_key(r) == (model, *kb)]
-                    if not ra or not rb:
-                        continue
-                    a, b = _row_name(*ka), _row_name(*kb)
-                    head = [labels[col], MODEL_LABELS.get(model, model), a, b]
-                    pairs = pair_runs_by_seed(rb, ra)  # B - A
-                    shown, raw = seed_pair_rows(head, pairs, "no seed in both rows")
-                    rows += shown
-                    csv_rows += raw
-                    good = pairs.good
-                    n = good[0].n if good else min(r.num_images for r in ra + rb)
+            keys = {variant_key(r) for r in in_col}
+            for model, ka, kb in _pairs_of(keys):
+                ra = [r for r in in_col if variant_key(r) == ka]
+                rb = [r for r in in_col if variant_key(r) == kb]
+                a, b = _pair_name(ka, model), _pair_name(kb, model)
+                head = [labels[col], MODEL_LABELS.get(model, model), a, b]
+                pairs = pair_runs_by_seed(rb, ra)  # B - A
+                shown, raw = seed_pair_rows(head, pairs, "no seed in both rows")
+                rows += shown
+                csv_rows += raw
+                good = pairs.good
+                n = good[0].n if good else min(r.num_images for r in ra + rb)
+                if ka[0] == kb[0] == model:  # the paper's pairs, in the default recipe
                     where = f"{MODEL_LABELS.get(model, model)}, {labels[col]}"
                     notes.append(_power_note(where, a, b, n, good, ra + rb, col[0][0]))
         if not rows:

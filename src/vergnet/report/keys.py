@@ -128,27 +128,88 @@ def setting_text(dataset: tuple, setting: tuple, varying: set[str]) -> str:
 # Model variant (a table row)
 
 
+# The training recipe: loss settings and the exposure level E. A run whose recipe differs from
+# the current defaults (vergnet.losses.config, their one home) is its own row, "VERGNet (loss sum)".
+RECIPE_LABELS = {"loss.reduction": "loss {}", "loss.kind": "loss {}", "loss.lam": "λ={}",
+                 "loss.mu": "μ={}", "enhancement.exposure_level": "E={}"}  # fmt: skip
+# What results written before metrics.json recorded ``training`` were trained with, unless the
+# command line (``overrides``) said otherwise: the defaults of that code.
+LEGACY_RECIPE = {"loss.reduction": "mean", "loss.kind": "smooth_l1", "loss.lam": 1.0,
+                 "loss.mu": 0.9, "enhancement.exposure_level": 0.6}  # fmt: skip
+
+
+def recipe_defaults() -> dict:
+    from vergnet.losses.config import EnhancementConfig, LossConfig
+
+    loss = LossConfig()
+    return {"loss.reduction": loss.reduction, "loss.kind": loss.kind, "loss.lam": loss.lam,
+            "loss.mu": loss.mu, "enhancement.exposure_level": EnhancementConfig().exposure_level}  # fmt: skip
+
+
+def recipe_of(r) -> str:
+    """ "" for the default training recipe, else what differs: "loss mean", "E=clean_mean".
+
+    From metrics.json ``training`` (loss settings, exposure level); results written before it
+    was recorded: ``LEGACY_RECIPE`` with the command line's overrides on top."""
+    training = getattr(r, "training", None) or {}
+    if training:
+        values = {f"loss.{k}": v for k, v in (training.get("loss") or {}).items()}
+        values["enhancement.exposure_level"] = training.get("exposure_level")
+    else:
+        values = dict(LEGACY_RECIPE)
+        for o in getattr(r, "overrides", None) or []:
+            key, _, value = str(o).lstrip("+").partition("=")
+            if key in LEGACY_RECIPE:
+                values[key] = value
+    parts = []
+    for key, default in recipe_defaults().items():
+        value = values.get(key, default)
+        if value is None or _same(value, default):
+            continue
+        parts.append(RECIPE_LABELS[key].format(value))
+    return ", ".join(parts)
+
+
+def _same(a, b) -> bool:
+    try:
+        return float(a) == float(b)
+    except (TypeError, ValueError):
+        return str(a) == str(b)
+
+
 def variant_key(r) -> tuple:
-    """A table row: (model, modality, B_FE trained)."""
+    """A table row: (model, modality, B_FE trained); a non-default training recipe is part of
+    the model element, as "vergnet|loss sum" (``split_model``)."""
     modality = r.modality or r.data.get("modality") or "?"
-    return (r.model, modality, bool(r.enhancement_trained))
+    recipe = recipe_of(r)
+    return (f"{r.model}|{recipe}" if recipe else r.model, modality, bool(r.enhancement_trained))
+
+
+def split_model(model: str) -> tuple[str, str]:
+    """ "vergnet|loss sum" -> ("vergnet", "loss sum"); "vergnet" -> ("vergnet", "")."""
+    base, _, recipe = model.partition("|")
+    return base, recipe
+
+
+def model_label(model: str) -> str:
+    """ "VERGNet", or "VERGNet (loss sum)" for a non-default recipe."""
+    base, recipe = split_model(model)
+    label = MODEL_LABELS.get(base, base)
+    return f"{label} ({recipe})" if recipe else label
 
 
 def variant_sort(key: tuple) -> tuple:
     model, modality, bfe = key
-    m = MODEL_ORDER.index(model) if model in MODEL_ORDER else len(MODEL_ORDER)
+    base, recipe = split_model(model)
+    m = MODEL_ORDER.index(base) if base in MODEL_ORDER else len(MODEL_ORDER)
     c = MODALITY_ORDER.index(modality) if modality in MODALITY_ORDER else len(MODALITY_ORDER)
-    return (m, model, c, modality, bfe)
+    return (m, base, recipe, c, modality, bfe)
 
 
 def variant_labels(key: tuple) -> list[str]:
     """[model, modality, B_FE] as printed: ["VERGNet", "RGB-D", "✓"]."""
     model, modality, bfe = key
-    return [
-        MODEL_LABELS.get(model, model),
-        MODALITY_LABELS.get(modality, modality),
-        "✓" if bfe else "–",
-    ]
+    return [model_label(model), MODALITY_LABELS.get(modality, modality), "✓" if bfe else "–"]
 
 
 def variant_name(key: tuple) -> str:
