@@ -24,9 +24,10 @@ class LossConfig:
     """L_total = lam L_grasp + mu L_enhance (Eq. 16); L_grasp's kind and pixel reduction (Eq. 9)."""
 
     kind: str = "smooth_l1"  # Eq. 10; mse = GG-CNN's choice
-    # sum (the literal Eq. 9) | mean over pixels (GR-ConvNet). sum: measured on the CPU ablation,
-    # the mean lets the enhancement terms outweigh the grasp loss ~200x and B_FE then costs the
-    # grasp path 5 points; with the sum B_FE adds 3 (README "Results so far").
+    # sum (the literal Eq. 9) | mean over pixels (GR-ConvNet). sum: on the CPU ablation the mean
+    # lets the enhancement terms outweigh the grasp loss ~2,600x and B_FE then costs the grasp
+    # path 5.4 points; with the sum B_FE costs nothing, and every row scores higher (README
+    # "Results so far").
     reduction: str = "sum"
     lam: float = 1.0  # λ
     mu: float = 0.9  # μ

@@ -12,10 +12,10 @@ Reduction. `reduction="sum"` is the literal Eq. 9: the sum over every pixel of e
 the batch. `reduction="mean"` (GR-ConvNet's) averages over pixels and batch instead. Training
 uses the sum by default (``LossConfig.reduction``, the one home of that default): with the mean,
 the enhancement terms (means over regions, Eq. 11-14, weighted up to 1600) outweigh the grasp
-term by two orders of magnitude and shape the shared stem; on the CPU ablation B_FE then cost
-the grasp path 5.4 points, while with the sum it added 3.2 (README "Results so far"). With Adam
-the scale of a lone grasp loss hardly matters, so models without B_FE train alike either way.
-This function's own default stays "mean" (GR-ConvNet's); callers pass the config's.
+term by three orders of magnitude and shape the shared stem; on the CPU ablation B_FE then cost
+the grasp path 5.4 points, while with the sum it cost nothing (+0.7, within noise), and the sum
+also trained the RGB-D baseline 2.5 points better (README "Results so far"). This function's own
+default stays "mean" (GR-ConvNet's); callers pass the config's.
 """
 
 import torch
