@@ -80,7 +80,8 @@ def figure_lines(
             linewidth=1.5,
             label=label,
         )
-    ax.set_xticks(x, columns)
+    # "g=1.5 (image model)": the qualifier on a second line, so that neighbours do not overlap
+    ax.set_xticks(x, [str(c).replace(" (", "\n(", 1) for c in columns])
     ax.set_xlim(-0.5, len(columns) - 0.5)
     ax.set_ylim(*PERCENT)
     ax.set_xlabel(xlabel)
