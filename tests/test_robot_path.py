@@ -95,20 +95,20 @@ def test_frames_equal_data_preprocess_bit_for_bit(seed):
     depth_m = frames.check_depth(depth)
     assert np.array_equal(depth_m, inpaint_depth(depth))
     for mode in ("image_center", "mask_center"):
-        center = frames.choose_center(mode, (h, w), None, depth_m)
+        center = frames.label_free_center(mode, (h, w), None, depth_m)
         assert center == preprocess.choose_center(mode, (h, w), None, None, depth_m)
         crop = float(rng.uniform(40, min(h, w)))
         matrix = frames.crop_matrix(center, crop, 64)
         expected_matrix = preprocess.crop_matrix(center, crop, 64)
         assert np.array_equal(matrix, expected_matrix.numpy())
-        for modality in ("rgbd", "rgb", "depth"):
+        for modality in ("rgbd", "rgb", "depth", "rgd"):  # rgd: AlexNet as published
             got = frames.prepare(rgb, depth_m, matrix, 64, modality)
             want = preprocess.prepare_frame(rgb, depth_m, expected_matrix, 64, modality)
             assert np.array_equal(got["x"], want["x"].numpy())
             assert np.array_equal(got["rgb"], want["rgb"].numpy())
     mask = np.zeros((h, w), bool)
     mask[5:30, 7:40] = True
-    assert frames.choose_center("mask_center", (h, w), mask, None) == preprocess.choose_center(
+    assert frames.label_free_center("mask_center", (h, w), mask, None) == preprocess.choose_center(
         "mask_center", (h, w), None, mask, None
     )
     assert np.allclose(
@@ -405,14 +405,15 @@ ROBOT_PATH = [
     "vergnet.inference", "vergnet.inference.detector", "vergnet.inference.frames",
     "vergnet.inference.detections", "vergnet.inference.onnx_backend",
     "vergnet.inference.torch_backend", "vergnet.inference.threads",
-    "vergnet.numpy_decode", "vergnet.decode_config",
+    "vergnet.numpy_decode", "vergnet.decode_config", "vergnet.imaging",
     "vergnet.checkpoint", "vergnet.heads", "vergnet.grasp_maps", "vergnet.grasp",
     "vergnet.models", "vergnet.models.vergnet", "vergnet.models.grconvnet",
     "vergnet.models.grconvnet2", "vergnet.models.ggcnn2", "vergnet.models.alexnet",
 ]  # fmt: skip
 TORCH_FREE = ["vergnet.inference", "vergnet.inference.detector", "vergnet.inference.frames",
               "vergnet.inference.detections", "vergnet.inference.onnx_backend",
-              "vergnet.inference.threads", "vergnet.numpy_decode", "vergnet.decode_config"]  # fmt: skip
+              "vergnet.inference.threads", "vergnet.numpy_decode", "vergnet.decode_config",
+              "vergnet.imaging"]  # fmt: skip
 FORBIDDEN_PROJECT = ("vergnet.training", "vergnet.evaluation", "vergnet.callbacks",
                      "vergnet.report", "vergnet.viz", "vergnet.module", "vergnet.configs",
                      "vergnet.config", "vergnet.metrics", "vergnet.prediction", "vergnet.export",

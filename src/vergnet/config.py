@@ -7,7 +7,7 @@ from pathlib import Path
 
 from omegaconf import OmegaConf
 
-MODALITY_CHANNELS = {"depth": 1, "rgb": 3, "rgbd": 4, "rgd": 3}
+from vergnet.imaging import MODALITY_CHANNELS  # noqa: F401  (their one home; re-exported)
 
 
 def in_channels(modality: str) -> int:

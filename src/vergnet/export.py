@@ -34,6 +34,7 @@ import torch
 from torch import Tensor, nn
 
 from vergnet.heads import enhancement_modules, head_of
+from vergnet.imaging import MASK_MIN_PIXELS
 from vergnet.models import count_parameters
 
 log = logging.getLogger(__name__)
@@ -178,8 +179,8 @@ def _preprocessing(settings: dict, channels: list[str]) -> dict:
         "crop_center": {
             "image_center": "cx = (W - 1) / 2, cy = (H - 1) / 2",
             "mask_center": "centroid of the object mask, or of the pixels >= 8 mm closer than a "
-            "least-squares plane fitted to the depth (vergnet.data.preprocess."
-            "foreground_from_depth); the image centre when fewer than 20 pixels qualify",
+            "least-squares plane fitted to the depth (vergnet.imaging.foreground_from_depth); "
+            f"the image centre when fewer than {MASK_MIN_PIXELS} pixels qualify",
         },
         "matrix": "M = [[k, 0, (S - 1) / 2 - k * cx], [0, k, (S - 1) / 2 - k * cy]], k = S / "
         "crop_size, S = input_size: frame pixel (x, y, 1) -> input pixel",

@@ -18,6 +18,7 @@ import numpy as np
 import tifffile
 
 from vergnet.data.sample import DataError
+from vergnet.imaging import inpaint_depth, invalid_depth  # noqa: F401  (re-exported)
 
 # The last chunk of every PNG (length 0, type IEND, fixed CRC) and the JPEG end-of-image marker.
 _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -145,41 +146,4 @@ def read_depth(path: str | Path) -> np.ndarray:
         raise DataError(
             path, f"median depth {np.median(valid):.1f} > 100: millimetres? expected metres"
         )
-    return depth
-
-
-def invalid_depth(depth: np.ndarray) -> np.ndarray:
-    """``(H, W)`` bool: pixels without a depth reading (zero, negative, NaN or infinite)."""
-    return ~np.isfinite(depth) | (depth <= 0)
-
-
-def inpaint_depth(depth: np.ndarray, invalid: np.ndarray | None = None) -> np.ndarray:
-    """Fill the holes of a depth map -> ``(H, W)`` float32 metres, same shape, no holes left.
-
-    Holes are zero / negative / NaN / infinite pixels, plus ``invalid`` ((H, W) bool) when given.
-    Filled with ``cv2.inpaint`` (Navier-Stokes, radius 1) on a copy scaled to [0, 1]; a 1-pixel
-    reflected border lets holes touching the image edge be filled from inside. Filled values are
-    clipped to the range of the valid ones. Valid pixels are returned unchanged.
-    Raises ``ValueError`` when no pixel is valid (the caller names the file).
-    """
-    depth = np.asarray(depth)
-    if depth.ndim != 2:
-        raise ValueError(f"depth must be an (H, W) array, got shape {depth.shape}")
-    depth = depth.astype(np.float32, copy=True)
-    holes = invalid_depth(depth)
-    if invalid is not None:
-        if invalid.shape != depth.shape:
-            raise ValueError(f"invalid mask shape {invalid.shape} != depth shape {depth.shape}")
-        holes |= invalid.astype(bool)
-    if not holes.any():
-        return depth
-    if holes.all():
-        raise ValueError("depth has no valid pixel to inpaint from")
-    valid = depth[~holes]
-    low, high = float(valid.min()), float(valid.max())
-    scaled = np.where(holes, 0.0, depth / high).astype(np.float32)
-    scaled = cv2.copyMakeBorder(scaled, 1, 1, 1, 1, cv2.BORDER_REFLECT)
-    mask = cv2.copyMakeBorder(holes.astype(np.uint8), 1, 1, 1, 1, cv2.BORDER_REFLECT)
-    filled = cv2.inpaint(scaled, mask, 1, cv2.INPAINT_NS)[1:-1, 1:-1] * high
-    depth[holes] = np.clip(filled[holes], low, high)
     return depth

@@ -21,13 +21,20 @@ exactly as in the ``rgb`` and ``depth`` modalities.
 
 from __future__ import annotations
 
-import cv2
 import numpy as np
 import torch
 from torch import Tensor
 
 from vergnet.config import in_channels
 from vergnet.grasp import compose, rotation_matrix, scale_matrix, translation_matrix
+from vergnet.imaging import (  # noqa: F401  (re-exported: the data pipeline's names)
+    foreground_from_depth,
+    label_free_center,
+    normalize_depth,
+    normalize_rgb,
+    stack_channels,
+    warp,
+)
 
 CROP_MODES = ("gt_center", "image_center", "mask_center")
 
@@ -81,40 +88,6 @@ def source_window(matrix: Tensor, size: int, shape: tuple[int, int], margin: int
     return x0, y0, x1, y1
 
 
-def warp(image: np.ndarray, matrix: Tensor, size: int, nearest: bool = False) -> np.ndarray:
-    """Apply ``matrix`` to an (H, W[, C]) image, giving (size, size[, C]); borders are mirrored."""
-    flags = cv2.INTER_NEAREST if nearest else cv2.INTER_LINEAR
-    out = cv2.warpAffine(
-        image,
-        matrix.numpy().astype(np.float64),
-        (size, size),
-        flags=flags,
-        borderMode=cv2.BORDER_REFLECT_101,
-    )
-    return out
-
-
-def foreground_from_depth(depth: np.ndarray, min_height: float = 0.008) -> np.ndarray:
-    """Pixels at least ``min_height`` metres closer to the camera than the fitted table plane.
-
-    depth: (H, W) metres. A least-squares plane z = a x + b y + c is fitted to a subsample, refitted
-    without the points far from it (the object), and the residual thresholded. Returns (H, W) bool.
-    """
-    h, w = depth.shape
-    step = max(1, int(np.sqrt(h * w / 4000)))
-    ys, xs = np.mgrid[0:h:step, 0:w:step]
-    z = depth[::step, ::step]
-    keep = np.isfinite(z) & (z > 0)
-    for _ in range(2):
-        a = np.stack([xs[keep], ys[keep], np.ones(keep.sum())], axis=1)
-        coef, *_ = np.linalg.lstsq(a, z[keep], rcond=None)
-        residual = xs * coef[0] + ys * coef[1] + coef[2] - z
-        keep = keep & (np.abs(residual) < 0.01)
-    yy, xx = np.mgrid[0:h, 0:w]
-    plane = xx * coef[0] + yy * coef[1] + coef[2]
-    return (plane - depth) > min_height
-
-
 def choose_center(
     mode: str,
     shape: tuple[int, int],
@@ -122,60 +95,24 @@ def choose_center(
     mask: np.ndarray | None = None,
     depth: np.ndarray | None = None,
 ) -> tuple[float, float]:
-    """Crop centre (x, y) in frame pixels for a crop ``mode`` (see module docstring)."""
-    h, w = shape
-    image_center = ((w - 1) / 2, (h - 1) / 2)
-    if mode == "image_center":
-        return image_center
+    """Crop centre (x, y) in frame pixels for a crop ``mode`` (see module docstring); the
+    label-free ones are ``vergnet.imaging.label_free_center``, as on the robot."""
     if mode == "gt_center":
+        h, w = shape
         if grasps is None or grasps.shape[0] == 0:
-            return image_center
+            return ((w - 1) / 2, (h - 1) / 2)
         c = grasps[:, :2].double().mean(dim=0)
         return float(c[0]), float(c[1])
-    if mode == "mask_center":
-        fg = (
-            mask
-            if mask is not None
-            else (foreground_from_depth(depth) if depth is not None else None)
-        )
-        if fg is None or fg.sum() < 20:
-            return image_center
-        ys, xs = np.nonzero(fg)
-        return float(xs.mean()), float(ys.mean())
-    raise ValueError(f"crop mode must be one of {CROP_MODES}, got {mode!r}")
-
-
-def normalize_depth(depth: np.ndarray) -> np.ndarray:
-    """Depth (metres) minus its mean, clipped to [-1, 1] (GR-ConvNet's normalisation)."""
-    return np.clip(depth - depth.mean(), -1.0, 1.0).astype(np.float32)
-
-
-def normalize_rgb(rgb: np.ndarray) -> np.ndarray:
-    """RGB (H, W, 3) in [0, 1] minus its mean, as (3, H, W)."""
-    return (rgb - rgb.mean()).astype(np.float32).transpose(2, 0, 1)
+    if mode not in CROP_MODES:
+        raise ValueError(f"crop mode must be one of {CROP_MODES}, got {mode!r}")
+    return label_free_center(mode, shape, mask, depth)
 
 
 def network_input(rgb: np.ndarray, depth: np.ndarray, modality: str) -> Tensor:
-    """Stack normalised channels for ``modality`` -> Tensor[C, H, W].
-
-    depth (1): depth; rgb (3): R, G, B; rgbd (4): depth, R, G, B; rgd (3): R, G, depth (the blue
-    channel replaced by depth, as Redmon & Angelova). R, G, B are ``normalize_rgb`` of the whole
-    image (the same values in every modality), depth is ``normalize_depth``.
-    """
-    channels = in_channels(modality)  # validates the name
-    if modality == "depth":
-        parts = [normalize_depth(depth)[None]]
-    elif modality == "rgb":
-        parts = [normalize_rgb(rgb)]
-    elif modality == "rgbd":
-        parts = [normalize_depth(depth)[None], normalize_rgb(rgb)]
-    elif modality == "rgd":
-        parts = [normalize_rgb(rgb)[:2], normalize_depth(depth)[None]]
-    else:
-        raise ValueError(f"data.modality {modality!r} has no channel layout in network_input")
-    x = torch.from_numpy(np.ascontiguousarray(np.concatenate(parts, axis=0)))
-    assert x.shape[0] == channels
-    return x
+    """Stack normalised channels for ``modality`` -> Tensor[C, H, W]
+    (``vergnet.imaging.stack_channels``: the robot's input is the same array)."""
+    in_channels(modality)  # validates the name as data.modality
+    return torch.from_numpy(stack_channels(rgb, depth, modality))
 
 
 def prepare_frame(

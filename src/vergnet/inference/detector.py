@@ -59,10 +59,10 @@ from vergnet.inference.frames import (
     check_frame_size,
     check_mask,
     check_rgb,
-    choose_center,
     crop_matrix,
     describe,
     invert_affine,
+    label_free_center,
     prepare,
     resolve_crop,
     split_batch,
@@ -307,7 +307,7 @@ class GraspDetector:
         mask = check_mask(mask, shape, f"{where} mask".strip())
         mode = resolve_crop(self.crop if crop is None else crop)
         if isinstance(mode, str):
-            center = choose_center(mode, shape, mask, depth_m)
+            center = label_free_center(mode, shape, mask, depth_m)
         else:
             center, mode = mode, "center"
             check_center(center, shape, where)

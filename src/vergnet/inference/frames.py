@@ -14,30 +14,36 @@ network sees more mirrored border than frame); an explicit crop centre must lie 
 crop window reaches past the frame edge, ``valid`` marks the input pixels that lie in the frame:
 the decoders pick peaks only there, so every grasp centre lies inside the frame.
 
-This module duplicates, bit for bit (tests/test_robot_path.py checks it), what
-``vergnet.data.preprocess`` (``crop_matrix`` without rotation or zoom, ``choose_center``,
-``foreground_from_depth``, ``warp``, ``normalize_depth``, ``normalize_rgb``, ``prepare_frame``)
-and ``vergnet.data.depth`` (``invalid_depth``, ``inpaint_depth``) do: those import torch, and the
-ONNX backend runs without it.
+The pixel work itself (depth inpainting, the table-plane foreground, the label-free crop centre,
+the warp, the channel normalisation) is ``vergnet.imaging``'s, shared with the data pipeline;
+only the crop matrix is written again here in numpy (``vergnet.data.preprocess`` builds it with
+torch, which the ONNX backend runs without), and tests/test_robot_path.py checks the two give the
+same network input bit for bit.
 """
 
 from __future__ import annotations
 
 import math
 
-import cv2
 import numpy as np
+
+from vergnet.imaging import (  # noqa: F401  (re-exported for the detector)
+    LABEL_FREE_CROPS,
+    MODALITY_CHANNELS,
+    inpaint_depth,
+    invalid_depth,
+    label_free_center,
+    stack_channels,
+    warp,
+)
 
 DEPTH_UNITS = ("m", "cm", "mm", "auto")
 UNIT_METRES = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 UNIT_DIVISOR = {"m": 1.0, "cm": 100.0, "mm": 1000.0}
 AUTO_RANGE_M = (0.1, 3.0)  # tabletop depths "auto" accepts (median valid depth, metres)
 EXPLICIT_RANGE_M = (0.02, 10.0)  # what an explicitly stated unit may give
-LABEL_FREE_CROPS = ("image_center", "mask_center")
-MODALITY_CHANNELS = {"depth": 1, "rgb": 3, "rgbd": 4}  # as vergnet.config (which imports omegaconf)
 MIN_FRAME_SIDE = 16  # px: the smallest network input
 MIN_CROP_COVER = 0.5  # a frame side must cover at least this fraction of the crop window
-MASK_MIN_PIXELS = 20  # mask_center: fewer foreground pixels -> the image centre
 
 
 # --------------------------------------------------------------------------------------------
@@ -274,37 +280,7 @@ def resolve_crop(crop) -> str | tuple[float, float]:
 
 
 # --------------------------------------------------------------------------------------------
-# Depth holes (as vergnet.data.depth)
-# --------------------------------------------------------------------------------------------
-
-
-def invalid_depth(depth: np.ndarray) -> np.ndarray:
-    """``(H, W)`` bool: pixels without a depth reading (zero, negative, NaN or infinite)."""
-    return ~np.isfinite(depth) | (depth <= 0)
-
-
-def inpaint_depth(depth: np.ndarray) -> np.ndarray:
-    """Fill the holes of an (H, W) depth map (metres) -> float32, as the dataset readers do:
-    ``cv2.inpaint`` (Navier-Stokes, radius 1) on a copy scaled by the largest valid depth, a
-    1-pixel reflected border, filled values clipped to the valid range."""
-    depth = np.asarray(depth).astype(np.float32, copy=True)
-    holes = invalid_depth(depth)
-    if not holes.any():
-        return depth
-    if holes.all():
-        raise ValueError("depth has no valid pixel to inpaint from")
-    valid = depth[~holes]
-    low, high = float(valid.min()), float(valid.max())
-    scaled = np.where(holes, 0.0, depth / high).astype(np.float32)
-    scaled = cv2.copyMakeBorder(scaled, 1, 1, 1, 1, cv2.BORDER_REFLECT)
-    mask = cv2.copyMakeBorder(holes.astype(np.uint8), 1, 1, 1, 1, cv2.BORDER_REFLECT)
-    filled = cv2.inpaint(scaled, mask, 1, cv2.INPAINT_NS)[1:-1, 1:-1] * high
-    depth[holes] = np.clip(filled[holes], low, high)
-    return depth
-
-
-# --------------------------------------------------------------------------------------------
-# Crop and normalisation (as vergnet.data.preprocess)
+# Crop (as vergnet.data.preprocess, in numpy)
 # --------------------------------------------------------------------------------------------
 
 
@@ -324,67 +300,6 @@ def invert_affine(matrix: np.ndarray) -> np.ndarray:
     """Inverse of a (2, 3) affine matrix (network-input pixels -> frame pixels)."""
     full = np.vstack((np.asarray(matrix, np.float64), [0.0, 0.0, 1.0]))
     return np.linalg.inv(full)[:2]
-
-
-def foreground_from_depth(depth: np.ndarray, min_height: float = 0.008) -> np.ndarray:
-    """(H, W) bool: pixels ``min_height`` m or more closer than a least-squares table plane
-    (fitted on a subsample, refitted without the points far from it)."""
-    h, w = depth.shape
-    step = max(1, int(np.sqrt(h * w / 4000)))
-    ys, xs = np.mgrid[0:h:step, 0:w:step]
-    z = depth[::step, ::step]
-    keep = np.isfinite(z) & (z > 0)
-    for _ in range(2):
-        a = np.stack([xs[keep], ys[keep], np.ones(keep.sum())], axis=1)
-        coef, *_ = np.linalg.lstsq(a, z[keep], rcond=None)
-        residual = xs * coef[0] + ys * coef[1] + coef[2] - z
-        keep = keep & (np.abs(residual) < 0.01)
-    yy, xx = np.mgrid[0:h, 0:w]
-    plane = xx * coef[0] + yy * coef[1] + coef[2]
-    return (plane - depth) > min_height
-
-
-def choose_center(
-    mode: str, shape: tuple[int, int], mask: np.ndarray | None, depth: np.ndarray | None
-) -> tuple[float, float]:
-    """Crop centre (x, y): the image centre, or for "mask_center" the centroid of ``mask`` (else
-    of the pixels standing out of the table in ``depth``); the image centre when fewer than
-    ``MASK_MIN_PIXELS`` pixels qualify."""
-    h, w = shape
-    image_center = ((w - 1) / 2, (h - 1) / 2)
-    if mode == "image_center":
-        return image_center
-    if mode != "mask_center":
-        raise ValueError(f"crop mode must be one of {LABEL_FREE_CROPS}, got {mode!r}")
-    fg = mask if mask is not None else (foreground_from_depth(depth) if depth is not None else None)
-    if fg is None or fg.sum() < MASK_MIN_PIXELS:
-        return image_center
-    ys, xs = np.nonzero(fg)
-    return float(xs.mean()), float(ys.mean())
-
-
-def warp(image: np.ndarray, matrix: np.ndarray, size: int) -> np.ndarray:
-    """Apply ``matrix`` to an (H, W[, C]) image -> (size, size[, C]); borders mirrored."""
-    return cv2.warpAffine(
-        image,
-        np.asarray(matrix, np.float64),
-        (size, size),
-        flags=cv2.INTER_LINEAR,
-        borderMode=cv2.BORDER_REFLECT_101,
-    )
-
-
-def network_input(rgb: np.ndarray, depth: np.ndarray, modality: str) -> np.ndarray:
-    """Normalised channels (C, S, S) float32: depth minus its mean clipped to [-1, 1], then RGB
-    minus its mean (one scalar), depth first."""
-    if modality not in MODALITY_CHANNELS:
-        raise ValueError(f"modality must be one of {sorted(MODALITY_CHANNELS)}, got {modality!r}")
-    parts = []
-    if modality in ("depth", "rgbd"):
-        parts.append(np.clip(depth - depth.mean(), -1.0, 1.0).astype(np.float32)[None])
-    if modality in ("rgb", "rgbd"):
-        parts.append((rgb - rgb.mean()).astype(np.float32).transpose(2, 0, 1))
-    return np.concatenate(parts, axis=0)
 
 
 def valid_pixels(matrix: np.ndarray, size: int, shape: tuple[int, int]) -> np.ndarray:
@@ -412,6 +327,6 @@ def prepare(
     rgb_w = np.clip(warp(rgb.astype(np.float32), matrix, size), 0.0, 1.0)
     depth_w = warp(depth.astype(np.float32), matrix, size)
     return {
-        "x": network_input(rgb_w, depth_w, modality),
+        "x": stack_channels(rgb_w, depth_w, modality),
         "rgb": np.ascontiguousarray(rgb_w.transpose(2, 0, 1)),
     }

@@ -16,7 +16,7 @@ import cv2
 import numpy as np
 import torch
 
-from vergnet.data.preprocess import foreground_from_depth
+from vergnet.imaging import foreground_from_depth
 from vergnet.inference import Detections, Grasp
 
 
