@@ -4,7 +4,12 @@ across the object, train objects only, the same files whatever the workers."""
 
 import hashlib
 import json
+import logging
 import math
+import re
+import socket
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -49,13 +54,23 @@ def test_cached_and_complete(dataset):
     assert (dataset / MANIFEST).stat().st_mtime_ns == stamp
 
 
-def test_incomplete_folder_is_regenerated_and_bad_params_refused(tmp_path):
+def test_incomplete_folder_is_regenerated_and_bad_params_refused(tmp_path, caplog):
     small = {**PARAMS, "num_images": 1, "num_objects": 1, "candidates": 2}
     path = ensure_sim_dataset(tmp_path, **small)
     (path / MANIFEST).unlink()  # as if interrupted
     (path / "stale.txt").write_text("x")
-    again = ensure_sim_dataset(tmp_path, **small)
+    # the scratch folder of a generator killed hard: a pid that runs no more, on this host
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True, check=True).stdout.strip()  # fmt: skip
+    host = re.sub(r"[^A-Za-z0-9_-]", "_", socket.gethostname().split(".")[0])
+    killed = tmp_path / f".{path.name}.tmp-{dead}@{host}.abc123"
+    killed.mkdir()
+    with caplog.at_level(logging.WARNING, logger="vergnet.data.scratch"):
+        again = ensure_sim_dataset(tmp_path, **small)
     assert again == path and (path / MANIFEST).is_file() and not (path / "stale.txt").exists()
+    assert not killed.exists()
+    assert "removed stale simulated dataset generator scratch folder" in caplog.text
+    assert "replacing" in caplog.text and "no manifest.json" in caplog.text
     with pytest.raises(ValueError, match=r"unknown parameter\(s\) \['num_scenes'\]"):
         ensure_sim_dataset(tmp_path, num_scenes=3)
     with pytest.raises(ValueError, match="layout must be 'jacquard'"):

@@ -22,7 +22,7 @@ import secrets
 import shutil
 import socket
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -101,3 +101,33 @@ def set_aside(path: Path) -> Path:
     aside = path.parent / f".{path.name}.{_owner('old')}{secrets.token_hex(4)}"
     os.replace(path, aside)
     return aside
+
+
+def cached_build(
+    final: Path,
+    complete: str,
+    build: Callable[[Path], None],
+    what: str,
+    legacy: re.Pattern | None = None,
+) -> Path:
+    """A dataset folder built once and reused: ``final`` when it holds ``complete`` (the file
+    written last, e.g. manifest.json); else stale scratch folders beside it are removed
+    (``remove_stale``), an incomplete ``final`` is replaced (logged) and ``build(scratch)`` fills
+    an owner-named scratch folder that is renamed into place (``build_dir``). A process that
+    loses a race to build the same folder returns the winner's."""
+    final = Path(final)
+    if (final / complete).is_file():
+        return final
+    final.parent.mkdir(parents=True, exist_ok=True)
+    remove_stale(final.parent, what, legacy=legacy)
+    if final.exists():
+        log.warning("replacing %s: no %s, an interrupted %s", final, complete, what)
+        shutil.rmtree(final)
+    try:
+        with build_dir(final) as scratch:
+            build(scratch)
+    except OSError:
+        if not (final / complete).is_file():
+            raise
+        # another process finished the same dataset first (build_dir removed our scratch)
+    return final

@@ -28,7 +28,6 @@ import hashlib
 import json
 import multiprocessing
 import os
-import shutil
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -39,8 +38,8 @@ import tifffile
 import torch
 from tqdm import tqdm
 
+from vergnet.data.scratch import cached_build
 from vergnet.grasp import grasps_to_jacquard
-from vergnet.io import publish_dir
 from vergnet.sim.camera import sensor_depth
 from vergnet.sim.config import SimConfig
 from vergnet.sim.gripper import Gripper
@@ -357,8 +356,9 @@ def ensure_sim_dataset(root: Path, **params) -> Path:
     ``resolve_params``'s (``progress`` and ``workers`` do not change the data; unknown ones are
     an error); a folder holding ``manifest.json`` is complete and reused; one without it (an
     interrupted run) is replaced; generation happens in a temporary sibling moved into place
-    when complete (``vergnet.io.publish_dir``), so readers never see half a dataset and two
-    processes racing for the same one both end up with it.
+    when complete (``vergnet.data.scratch.cached_build``), so readers never see half a dataset,
+    two processes racing for the same one both end up with it, and the scratch folders of killed
+    runs are removed (and logged) by the next call.
     """
     progress = params.pop("progress", True)
     workers = params.pop("workers", None)
@@ -369,20 +369,15 @@ def ensure_sim_dataset(root: Path, **params) -> Path:
             f"ensure_sim_dataset: unknown parameter(s) {sorted(unknown)}; expected {sorted(allowed)}"
         )
     resolved = resolve_params(**params)
-    root = Path(root)
-    final = root / f"sim-{params_key(resolved)}"
-    if (final / MANIFEST).is_file():
-        return final
-    if final.exists():
-        shutil.rmtree(final)  # an interrupted run: no manifest, not trusted
-    try:
-        with publish_dir(final) as scratch:
-            generate_sim_dataset(scratch, progress=progress, workers=workers, **resolved)
-    except OSError:
-        if not (final / MANIFEST).is_file():
-            raise
-        # another process finished the same dataset first (publish_dir removed our copy)
-    return final
+    final = Path(root) / f"sim-{params_key(resolved)}"
+    return cached_build(
+        final,
+        MANIFEST,
+        lambda scratch: generate_sim_dataset(
+            scratch, progress=progress, workers=workers, **resolved
+        ),
+        "simulated dataset generator",
+    )
 
 
 def main(argv: list[str] | None = None) -> None:

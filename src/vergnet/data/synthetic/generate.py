@@ -31,7 +31,7 @@ import torch
 from tqdm import tqdm
 
 from vergnet.data.formats import FrameToWrite, format_names, get_format
-from vergnet.data.scratch import build_dir, remove_stale
+from vergnet.data.scratch import cached_build
 from vergnet.data.synthetic.grasps import sample_grasps
 from vergnet.data.synthetic.objects import ObjectSpec, sample_object
 from vergnet.data.synthetic.render import Pose, render_object
@@ -327,22 +327,14 @@ def ensure_synthetic(root: Path, **params) -> Path:
             f"ensure_synthetic: unknown parameter(s) {sorted(unknown)}; expected {sorted(allowed)}"
         )
     resolved = _resolve_params(**params)
-    root = Path(root)
-    final = root / f"{resolved['layout']}-{params_key(resolved)}"
-    if (final / MANIFEST).is_file():
-        return final
-    root.mkdir(parents=True, exist_ok=True)
-    remove_stale(root, "synthetic generator", legacy=LEGACY_SCRATCH)
-    if final.exists():
-        shutil.rmtree(final)  # no manifest: an older version's interrupted run, not trusted
-    try:
-        with build_dir(final) as scratch:
-            generate_synthetic(scratch, progress=progress, workers=workers, **resolved)
-    except OSError:
-        if not (final / MANIFEST).is_file():
-            raise
-        # another process finished the same dataset first (build_dir removed our scratch)
-    return final
+    final = Path(root) / f"{resolved['layout']}-{params_key(resolved)}"
+    return cached_build(
+        final,
+        MANIFEST,
+        lambda scratch: generate_synthetic(scratch, progress=progress, workers=workers, **resolved),
+        "synthetic generator",
+        legacy=LEGACY_SCRATCH,
+    )
 
 
 def main(argv: list[str] | None = None) -> None:
