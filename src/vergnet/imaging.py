@@ -142,3 +142,22 @@ def stack_channels(rgb: np.ndarray, depth: np.ndarray, modality: str) -> np.ndar
     else:
         raise ValueError(f"modality must be one of {sorted(MODALITY_CHANNELS)}, got {modality!r}")
     return np.ascontiguousarray(np.concatenate(parts, axis=0))
+
+
+# --- masks and grasp axes (label making) -------------------------------------------------------
+
+
+def mask_at(mask: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """``mask`` (H, W) at the nearest pixels of (x, y) (arrays of one shape); False outside."""
+    h, w = mask.shape
+    col, row = np.rint(x).astype(np.int64), np.rint(y).astype(np.int64)
+    inside = (col >= 0) & (col < w) & (row >= 0) & (row < h)
+    out = np.zeros(np.shape(x), dtype=bool)
+    out[inside] = mask[row[inside], col[inside]]
+    return out
+
+
+def axis_angle_gap(a, b) -> np.ndarray:
+    """Difference of grasp-axis angles (radians) modulo pi, in [0, pi/2]."""
+    d = np.abs(np.asarray(a) - b) % np.pi
+    return np.minimum(d, np.pi - d)

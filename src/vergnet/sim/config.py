@@ -47,6 +47,13 @@ def _non_negative(key: str, value) -> None:
     _check(key, isinstance(value, (int, float)) and value >= 0, "must be >= 0", value)
 
 
+def _numbers(cfg, prefix: str, may_be_zero: tuple[str, ...] = ()) -> None:
+    """Every field of the dataclass ``cfg`` > 0, those in ``may_be_zero`` >= 0."""
+    for f in fields(cfg):
+        check = _non_negative if f.name in may_be_zero else _positive
+        check(f"{prefix}.{f.name}", getattr(cfg, f.name))
+
+
 @dataclass(frozen=True)
 class CameraConfig:
     """A RealSense D435-like pinhole camera above the table centre, looking down.
@@ -142,11 +149,7 @@ class GripperConfig:
     rolling_friction: float = 0.0
 
     def validate(self, prefix: str = "sim.gripper") -> None:
-        for f in fields(self):
-            if f.name in ("rolling_friction", "spinning_friction"):
-                _non_negative(f"{prefix}.{f.name}", getattr(self, f.name))
-            else:
-                _positive(f"{prefix}.{f.name}", getattr(self, f.name))
+        _numbers(self, prefix, may_be_zero=("rolling_friction", "spinning_friction"))
         _check(
             f"{prefix}.max_opening",
             self.max_opening > self.min_opening,
@@ -188,12 +191,7 @@ class MotionConfig:
     depth_window_px: int = 5
 
     def validate(self, prefix: str = "sim.motion") -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if f.name in ("shake_time", "shake_amplitude", "hold_time", "table_clearance"):
-                _non_negative(f"{prefix}.{f.name}", value)
-            else:
-                _positive(f"{prefix}.{f.name}", value)
+        _numbers(self, prefix, ("shake_time", "shake_amplitude", "hold_time", "table_clearance"))
         _check(
             f"{prefix}.lifted_height",
             self.lifted_height < self.lift_height,

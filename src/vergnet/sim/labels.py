@@ -21,6 +21,7 @@ import math
 import cv2
 import numpy as np
 
+from vergnet.imaging import axis_angle_gap, mask_at
 from vergnet.sim.camera import Camera
 from vergnet.sim.config import SimConfig
 from vergnet.sim.grasping import execute_grasp, grasp_to_world
@@ -31,20 +32,6 @@ MARGIN_M = (0.008, 0.02)  # clearance on each side of the chord, m
 GAP_PX = 3  # mask gaps narrower than this are bridged along the chord
 FRICTION_CONE_DEG = 35.0
 DRAWS_PER_CANDIDATE = 12
-
-
-def _lookup(mask: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    h, w = mask.shape
-    col, row = np.rint(x).astype(np.int64), np.rint(y).astype(np.int64)
-    inside = (col >= 0) & (col < w) & (row >= 0) & (row < h)
-    out = np.zeros(np.shape(x), dtype=bool)
-    out[inside] = mask[row[inside], col[inside]]
-    return out
-
-
-def _angle_gap(a: np.ndarray, b: float) -> np.ndarray:
-    d = np.abs(a - b) % math.pi
-    return np.minimum(d, math.pi - d)
 
 
 def sample_candidates(
@@ -73,7 +60,7 @@ def sample_candidates(
     mpp = z * 0.5 * (1 / camera.fx + 1 / camera.fy)  # metres per pixel at the centre
     reach = int(math.ceil(config.gripper.max_opening / mpp.min())) + GAP_PX
     t = np.arange(-reach, reach + 1)
-    line = _lookup(mask, cx[:, None] + t * ux[:, None], cy[:, None] + t * uy[:, None])
+    line = mask_at(mask, cx[:, None] + t * ux[:, None], cy[:, None] + t * uy[:, None])
     csum = np.concatenate([np.zeros((k, 1), np.int64), np.cumsum(line, axis=1)], axis=1)
     free = (csum[:, GAP_PX:] - csum[:, :-GAP_PX]) == 0  # free[:, j]: line[j : j + GAP] empty
     right = free[:, reach + 1 :]
@@ -104,12 +91,12 @@ def sample_candidates(
     stats["off_axis"] = int((~wide & ~on_axis).sum())
 
     jaw = config.gripper.finger_width / mpp
-    good = np.flatnonzero(~wide & on_axis & _lookup(mask, gx, gy))
+    good = np.flatnonzero(~wide & on_axis & mask_at(mask, gx, gy))
     kept: list[int] = []
     for i in good:
         if any(
             math.hypot(gx[j] - gx[i], gy[j] - gy[i]) < 0.4 * jaw[i]
-            and _angle_gap(angle[j], angle[i]) < math.radians(20)
+            and axis_angle_gap(angle[j], angle[i]) < math.radians(20)
             for j in kept
         ):
             continue

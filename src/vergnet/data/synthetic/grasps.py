@@ -13,6 +13,7 @@ import numpy as np
 import torch
 
 from vergnet.grasp import grasps_to_corners
+from vergnet.imaging import axis_angle_gap, mask_at
 
 MAX_OPENING = 120.0  # px, the widest the gripper opens
 MIN_OPENING = 20.0  # px
@@ -23,16 +24,6 @@ FRICTION_DEG = 25.0  # contact normals must lie within this cone around the open
 NUM_CANDIDATES = 512  # grasp candidates tried per image
 POSITIVES_RANGE = (3, 12)  # positives kept per image (fewer when fewer are valid)
 NEGATIVES_RANGE = (2, 6)
-
-
-def _lookup(mask: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """``mask`` at the nearest pixels of (x, y); False outside the image."""
-    h, w = mask.shape
-    col, row = np.rint(x).astype(np.int64), np.rint(y).astype(np.int64)
-    inside = (col >= 0) & (col < w) & (row >= 0) & (row < h)
-    out = np.zeros(np.shape(x), dtype=bool)
-    out[inside] = mask[row[inside], col[inside]]
-    return out
 
 
 def _inside_image(
@@ -46,12 +37,6 @@ def _inside_image(
     return inside & (corners[..., 1].min(1) >= 0) & (corners[..., 1].max(1) <= shape[0] - 1)
 
 
-def _angle_gap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Difference of rectangle angles modulo pi, in [0, pi/2]."""
-    d = np.abs(a - b) % math.pi
-    return np.minimum(d, math.pi - d)
-
-
 def _select_diverse(rows: np.ndarray, count: int) -> np.ndarray:
     """Greedily keep up to ``count`` rows (x, y, angle, opening, jaw) that are not near-duplicates."""
     kept: list[int] = []
@@ -61,7 +46,7 @@ def _select_diverse(rows: np.ndarray, count: int) -> np.ndarray:
             near = np.hypot(k[:, 0] - rows[i, 0], k[:, 1] - rows[i, 1]) < 0.35 * (
                 k[:, 4] + rows[i, 4]
             )
-            if (near & (_angle_gap(k[:, 2], rows[i, 2]) < math.radians(20))).any():
+            if (near & (axis_angle_gap(k[:, 2], rows[i, 2]) < math.radians(20))).any():
                 continue
         kept.append(i)
         if len(kept) == count:
@@ -109,7 +94,7 @@ def sample_grasps(
     # The chord: object pixels along the line, up to the first finger-wide gap on each side.
     reach = int(math.ceil(max_open)) + gap
     t = np.arange(-reach, reach + 1)
-    line = _lookup(mask, cx[:, None] + t * ux[:, None], cy[:, None] + t * uy[:, None])
+    line = mask_at(mask, cx[:, None] + t * ux[:, None], cy[:, None] + t * uy[:, None])
     csum = np.concatenate([np.zeros((k, 1), np.int64), np.cumsum(line, axis=1)], axis=1)
     free = (csum[:, gap:] - csum[:, :-gap]) == 0  # free[:, j]: no object in line[:, j : j + gap]
     right = free[:, reach + 1 :]
@@ -123,9 +108,9 @@ def sample_grasps(
     opening = np.maximum(chord + 2 * margin, min_open)
     wide = ~bounded | (opening > max_open)
 
-    on_object = _lookup(mask, gx, gy)
+    on_object = mask_at(mask, gx, gy)
     for side in (-0.3, 0.3):
-        on_object &= _lookup(mask, gx + side * jaw * vx, gy + side * jaw * vy)
+        on_object &= mask_at(mask, gx + side * jaw * vx, gy + side * jaw * vy)
     rows5 = np.stack([gx, gy, angle, opening, jaw], axis=1)
     in_image = _inside_image(rows5, mask.shape, 2 * finger)
     alive = np.flatnonzero(~wide & on_object & in_image)  # the costlier tests run on these only
@@ -151,7 +136,7 @@ def sample_grasps(
             + side * pad_u * a_u[1][:, None, None]
             + pad_v * a_v[1][:, None, None]
         )
-        pads_free &= ~_lookup(mask, px, py).any(axis=(1, 2))
+        pads_free &= ~mask_at(mask, px, py).any(axis=(1, 2))
 
     # Contact normals: the gradient of the blurred mask points into the object (computed in a
     # window around the object: the mask is empty elsewhere).
@@ -200,7 +185,7 @@ def sample_grasps(
             pool[:, None, 0] - chosen[None, :, 0], pool[:, None, 1] - chosen[None, :, 1]
         )
         close = dist < 0.5 * np.minimum(pool[:, None, 3], chosen[None, :, 3])
-        similar = close & (_angle_gap(pool[:, None, 2], chosen[None, :, 2]) < math.radians(30))
+        similar = close & (axis_angle_gap(pool[:, None, 2], chosen[None, :, 2]) < math.radians(30))
         pool = pool[~similar.any(axis=1)]
     negatives = _select_diverse(pool, int(rng.integers(NEGATIVES_RANGE[0], NEGATIVES_RANGE[1] + 1)))
     return chosen, negatives
