@@ -272,3 +272,20 @@ def test_a_training_recipe_is_its_own_row_and_is_paired_with_the_default(tmp_pat
     assert recipe_of(Old()) == "loss mean, E=clean_mean"
     Old.overrides = ["loss.reduction=sum"]
     assert recipe_of(Old()) == ""
+
+
+def test_results_without_a_recorded_recipe_are_named_in_the_log(tmp_path, caplog):
+    old = fake_v2(successes=10, n=20, seed=1)
+    del old["training"]  # written before metrics.json recorded it
+    write_run(tmp_path, "old", old)
+    write_run(tmp_path, "new", fake_v2(successes=10, n=20, seed=1))
+    with caplog.at_level("WARNING", logger="vergnet.report.collect"):
+        runs = collect_metrics([tmp_path])
+    assert "1 of 2 results predate the recorded training recipe" in caplog.text
+    assert sorted(variant_labels_of(r) for r in runs) == ["VERGNet", "VERGNet (loss mean)"]
+
+
+def variant_labels_of(r) -> str:
+    from vergnet.report.keys import variant_key, variant_labels
+
+    return variant_labels(variant_key(r))[0]

@@ -145,6 +145,13 @@ def collect_metrics(paths: Iterable[str | Path], skip_bad: bool = False) -> Metr
                 raise
             log.warning(f"skipped {err}")
             skipped.append((f, err.problem))
+    legacy = sum(not (getattr(r, "training", None) or {}) for r in runs)
+    if legacy:
+        log.warning(
+            f"{legacy} of {len(runs)} results predate the recorded training recipe (metrics.json "
+            "'training'): read as loss.reduction=mean, exposure_level=0.6 unless their overrides "
+            "say otherwise (vergnet.report.keys.LEGACY_RECIPE)"
+        )
     return MetricsCollection(runs, skipped)
 
 

@@ -9,6 +9,7 @@ folder a run was written to.
 
 from __future__ import annotations
 
+import functools
 import json
 from collections.abc import Iterable
 
@@ -138,6 +139,7 @@ LEGACY_RECIPE = {"loss.reduction": "mean", "loss.kind": "smooth_l1", "loss.lam":
                  "loss.mu": 0.9, "enhancement.exposure_level": 0.6}  # fmt: skip
 
 
+@functools.cache
 def recipe_defaults() -> dict:
     from vergnet.losses.config import EnhancementConfig, LossConfig
 
